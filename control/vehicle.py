@@ -1,0 +1,136 @@
+"""Kinematic bicycle model of the ego car (rear-axle reference point), its footprint and front point.
+
+Integration per controller period ``dt`` (zero-order hold on the command):
+
+1. the wheel angle moves towards the commanded angle at most ``max_steer_rate * dt`` and stays
+   within ``+-max_steer`` (the actuator reaches its new angle at the start of the period);
+2. the acceleration is clipped to ``[-max_decel, max_accel]`` and the speed to its allowed range
+   (``[0, max_speed]`` forward only; ``[-max_reverse_speed, max_speed]`` with ``allow_reverse``);
+   the distance travelled is integrated exactly, including reaching a speed limit mid-period;
+3. the rear-axle centre moves along the exact circular arc of curvature ``tan(steer) / wheelbase``
+   (a straight line for zero steer), written with the chord formula so that it is exact and stable
+   for every curvature.
+
+Everything is vectorised: :func:`step_arrays` takes numpy arrays of states (used by training and
+batch evaluation); :func:`step_vehicle` is the scalar, :class:`VehicleState` form.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from control.errors import ControlError
+from control.types import Command, VehicleParams, VehicleState
+
+__all__ = ["footprint", "front_point", "step_arrays", "step_vehicle"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _check_dt(dt: float) -> None:
+    if not (math.isfinite(dt) and dt > 0):
+        raise ControlError(f"dt must be a positive number of seconds, got {dt!r}")
+
+
+def step_arrays(
+    x: ArrayLike,
+    y: ArrayLike,
+    psi: ArrayLike,
+    v: ArrayLike,
+    steer: ArrayLike,
+    cmd_steer: ArrayLike,
+    cmd_accel: ArrayLike,
+    dt: float,
+    params: VehicleParams,
+    *,
+    allow_reverse: bool = False,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Advance arrays of states by one period ``dt`` [s]; returns ``(x, y, psi, v, steer)``.
+
+    All inputs broadcast against each other. Non-finite commands raise :class:`ControlError`.
+    """
+    _check_dt(dt)
+    cs = np.asarray(cmd_steer, dtype=float)
+    ca = np.asarray(cmd_accel, dtype=float)
+    if not (np.all(np.isfinite(cs)) and np.all(np.isfinite(ca))):
+        raise ControlError(
+            "command steer/accel must be finite numbers; check the controller output"
+        )
+    x0 = np.asarray(x, dtype=float)
+    y0 = np.asarray(y, dtype=float)
+    psi0 = np.asarray(psi, dtype=float)
+    v_lo = -params.max_reverse_speed if allow_reverse else 0.0  # [m/s]
+    v_hi = params.max_speed  # [m/s]
+    v0 = np.clip(np.asarray(v, dtype=float), v_lo, v_hi)
+    d0 = np.clip(np.asarray(steer, dtype=float), -params.max_steer, params.max_steer)
+
+    # 1. steering actuator: rate limit, then angle limit
+    target = np.clip(cs, -params.max_steer, params.max_steer)
+    max_delta = params.max_steer_rate * dt  # [rad]
+    d1 = np.clip(
+        d0 + np.clip(target - d0, -max_delta, max_delta), -params.max_steer, params.max_steer
+    )
+
+    # 2. longitudinal: exact distance with the speed saturating at v_lo / v_hi inside the period
+    a = np.clip(ca, -params.max_decel, params.max_accel)
+    v_free = v0 + a * dt
+    v1 = np.clip(v_free, v_lo, v_hi)
+    bound = np.where(v_free > v_hi, v_hi, v_lo)
+    saturated = (v_free > v_hi) | (v_free < v_lo)
+    safe_a = np.where(a == 0.0, 1.0, a)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        t_sat = np.where(saturated, np.clip((bound - v0) / safe_a, 0.0, dt), dt)  # [s]
+    s = v0 * t_sat + 0.5 * a * t_sat**2 + np.where(saturated, bound * (dt - t_sat), 0.0)  # [m]
+
+    # 3. exact arc: heading change kappa * s, chord of length s * sinc(dpsi / 2) at psi + dpsi / 2
+    kappa = np.tan(d1) / params.wheelbase  # [1/m]
+    dpsi = kappa * s
+    chord = s * np.sinc(dpsi / (2.0 * np.pi))  # np.sinc(z) = sin(pi z) / (pi z)
+    mid = psi0 + 0.5 * dpsi
+    x1 = x0 + chord * np.cos(mid)
+    y1 = y0 + chord * np.sin(mid)
+    psi1 = np.angle(np.exp(1j * (psi0 + dpsi)))  # wrapped to (-pi, pi]
+    return x1, y1, psi1, v1, d1
+
+
+def step_vehicle(
+    state: VehicleState,
+    cmd: Command,
+    dt: float,
+    params: VehicleParams,
+    *,
+    allow_reverse: bool = False,
+) -> VehicleState:
+    """Advance one state by one controller period ``dt`` [s] with all limits applied (pure)."""
+    x, y, psi, v, d = step_arrays(
+        state.x,
+        state.y,
+        state.psi,
+        state.v,
+        state.steer,
+        cmd.steer,
+        cmd.accel,
+        dt,
+        params,
+        allow_reverse=allow_reverse,
+    )
+    return VehicleState(x=float(x), y=float(y), psi=float(psi), v=float(v), steer=float(d))
+
+
+def footprint(state: VehicleState, params: VehicleParams) -> FloatArray:
+    """Body rectangle corners ``(4, 2)`` [m], counter-clockwise: rear-right, front-right,
+    front-left, rear-left."""
+    c, s = math.cos(state.psi), math.sin(state.psi)
+    back, ahead, half = -params.rear_overhang, params.rear_to_front, params.width / 2
+    local = np.array([[back, -half], [ahead, -half], [ahead, half], [back, half]])
+    rot = np.array([[c, -s], [s, c]])
+    return local @ rot.T + np.array([state.x, state.y])
+
+
+def front_point(state: VehicleState, params: VehicleParams) -> FloatArray:
+    """Front-bumper centre ``(2,)`` [m] (SUMO's reference point of a vehicle)."""
+    d = params.rear_to_front
+    return np.array([state.x + d * math.cos(state.psi), state.y + d * math.sin(state.psi)])
