@@ -1,0 +1,299 @@
+"""The one place that talks to SUMO: start, step, read vehicles, place the ego, close.
+
+Our code uses the rear-axle centre and a heading counter-clockwise from +x in radians; SUMO uses
+the front-bumper centre and navigational degrees (0 = north, clockwise). The conversion lives
+here and nowhere else (see ../shared/SUMO_NOTES.md).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from control import VehicleParams, VehicleState
+from cosim.errors import SimulationError
+
+EGO_ID = "ego"
+EGO_TYPE = "ego_type"
+EGO_ROUTE = "ego_route"
+
+
+def sumo_binary(name: str) -> str:
+    """Path of a SUMO binary (``sumo``, ``sumo-gui``): PATH first, then the eclipse-sumo wheel."""
+    found = shutil.which(name)
+    if found:
+        return found
+    try:
+        import sumo  # the eclipse-sumo wheel; imported lazily, never required at import time
+
+        candidate = Path(sumo.SUMO_HOME) / "bin" / name
+        if candidate.exists():
+            return str(candidate)
+    except ImportError:
+        pass
+    home = os.environ.get("SUMO_HOME")
+    if home and (Path(home) / "bin" / name).exists():
+        return str(Path(home) / "bin" / name)
+    raise SimulationError(
+        f"cannot find the SUMO binary {name!r}: install it with "
+        "'pip install eclipse-sumo libsumo sumolib' (or put SUMO's bin folder on PATH)"
+    )
+
+
+def to_sumo_pose(state: VehicleState, params: VehicleParams) -> tuple[float, float, float]:
+    """Rear-axle state → SUMO's (front-bumper x [m], y [m], navigational angle [deg])."""
+    reach = params.rear_to_front
+    fx = state.x + reach * math.cos(state.psi)
+    fy = state.y + reach * math.sin(state.psi)
+    angle = (90.0 - math.degrees(state.psi)) % 360.0
+    return fx, fy, angle
+
+
+def from_sumo_pose(
+    front_x: float, front_y: float, angle_deg: float, params: VehicleParams
+) -> tuple[float, float, float]:
+    """SUMO's front-bumper point and navigational angle → rear-axle (x [m], y [m], psi [rad])."""
+    psi = math.radians(90.0 - angle_deg)
+    psi = math.atan2(math.sin(psi), math.cos(psi))
+    reach = params.rear_to_front
+    return front_x - reach * math.cos(psi), front_y - reach * math.sin(psi), psi
+
+
+@dataclass(frozen=True)
+class Traffic:
+    """Every SUMO vehicle except the ego at one instant, as arrays (n = number of vehicles)."""
+
+    ids: tuple[str, ...]
+    centres: np.ndarray  # (n, 2) body centres [m]
+    headings: np.ndarray  # (n,) [rad], counter-clockwise from +x
+    speeds: np.ndarray  # (n,) [m/s] as SUMO reports them
+    lengths: np.ndarray  # (n,) [m]
+    widths: np.ndarray  # (n,) [m]
+    parked: np.ndarray  # (n,) bool: standing in a parking area
+
+    @property
+    def rects(self) -> np.ndarray:
+        """Body rectangles (n, 4, 2), corners counter-clockwise from rear-right."""
+        return rectangles(self.centres, self.headings, self.lengths, self.widths)
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+
+def rectangles(
+    centres: np.ndarray, headings: np.ndarray, lengths: np.ndarray, widths: np.ndarray
+) -> np.ndarray:
+    """Oriented rectangles (n, 4, 2) from centres (n, 2), headings [rad], lengths and widths [m]."""
+    c, s = np.cos(headings), np.sin(headings)
+    hl, hw = lengths / 2.0, widths / 2.0
+    # local corners: rear-right, front-right, front-left, rear-left
+    lx = np.stack([-hl, hl, hl, -hl], axis=1)
+    ly = np.stack([-hw, -hw, hw, hw], axis=1)
+    x = centres[:, 0:1] + lx * c[:, None] - ly * s[:, None]
+    y = centres[:, 1:2] + lx * s[:, None] + ly * c[:, None]
+    return np.stack([x, y], axis=2)
+
+
+class SumoAdapter:
+    """Context manager owning one SUMO simulation (libsumo, or sumo-gui through traci).
+
+    Parameters
+    ----------
+    sumocfg:
+        The ``.sumocfg`` written by :func:`sumo_net.build`.
+    seed:
+        Passed to SUMO as ``--seed``.
+    step_length:
+        SUMO step length [s].
+    gui:
+        Run ``sumo-gui`` through traci instead of libsumo, to watch a run.
+    """
+
+    def __init__(
+        self,
+        sumocfg: Path,
+        *,
+        seed: int = 0,
+        step_length: float = 0.1,
+        gui: bool = False,
+        vehicle: VehicleParams | None = None,
+    ) -> None:
+        if not step_length > 0:
+            raise SimulationError(f"step_length must be > 0 s, got {step_length!r}")
+        self.sumocfg = Path(sumocfg)
+        self.seed = int(seed)
+        self.step_length = float(step_length)
+        self.gui = gui
+        self.vehicle = vehicle or VehicleParams()
+        self._api: Any = None
+        self._ego_added = False
+
+    # -- lifecycle -------------------------------------------------------------------------
+    def command(self) -> list[str]:
+        """The full SUMO command line (binary first)."""
+        return [
+            sumo_binary("sumo-gui" if self.gui else "sumo"),
+            "-c",
+            str(self.sumocfg),
+            "--step-length",
+            repr(self.step_length),
+            "--seed",
+            str(self.seed),
+            "--collision.action",
+            "warn",
+            "--collision.check-junctions",
+            "true",
+            "--time-to-teleport",
+            "-1",
+            "--no-warnings",
+            "true",
+            "--no-step-log",
+            "true",
+            "--verbose",
+            "false",
+            "--duration-log.disable",
+            "true",
+        ] + (["--start", "--quit-on-end"] if self.gui else [])
+
+    def __enter__(self) -> SumoAdapter:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def start(self) -> None:
+        """Start SUMO; raises :class:`SimulationError` with SUMO's message on failure."""
+        if not self.sumocfg.exists():
+            raise SimulationError(f"SUMO configuration {self.sumocfg} does not exist: build first")
+        api: ModuleType
+        if self.gui:
+            import traci as api
+        else:
+            import libsumo as api
+        try:
+            api.start(self.command())
+        except Exception as exc:  # libsumo raises its own TraCIException types
+            raise SimulationError(
+                f"SUMO failed to start with {self.sumocfg}: {exc}. Check the files sumo_net wrote."
+            ) from exc
+        self._api = api
+        self._ego_added = False
+
+    def close(self) -> None:
+        """Close SUMO (harmless when already closed)."""
+        if self._api is not None:
+            try:
+                self._api.close()
+            finally:
+                self._api = None
+
+    @property
+    def api(self) -> Any:
+        """The libsumo (or traci) module of the running simulation."""
+        if self._api is None:
+            raise SimulationError("SUMO is not running: use the adapter as a context manager")
+        return self._api
+
+    # -- time --------------------------------------------------------------------------------
+    def step(self) -> None:
+        """Advance SUMO by one step."""
+        try:
+            self.api.simulationStep()
+        except Exception as exc:
+            raise SimulationError(
+                f"SUMO failed in simulationStep at t={self.time:.2f} s: {exc}"
+            ) from exc
+
+    @property
+    def time(self) -> float:
+        """SUMO's clock [s]."""
+        return float(self.api.simulation.getTime())
+
+    def warm_up(self, parked_ids: set[str], max_time: float = 30.0) -> int:
+        """Step until every vehicle in ``parked_ids`` stands in its bay; return steps taken."""
+        api = self.api
+        steps = 0
+        while True:
+            present = set(api.vehicle.getIDList())
+            if parked_ids <= present and all(api.vehicle.isStoppedParking(v) for v in parked_ids):
+                return steps
+            if steps * self.step_length > max_time:
+                missing = sorted(
+                    v for v in parked_ids if v not in present or not api.vehicle.isStoppedParking(v)
+                )
+                raise SimulationError(
+                    f"after {max_time:.0f} s of warm-up {len(missing)} parked cars are not parked "
+                    f"yet (e.g. {missing[:3]}); check the route file's stops"
+                )
+            self.step()
+            steps += 1
+
+    # -- reading -------------------------------------------------------------------------------
+    def traffic(self) -> Traffic:
+        """Every vehicle except the ego, with body centres and headings in our convention."""
+        api = self.api.vehicle
+        ids = tuple(v for v in api.getIDList() if v != EGO_ID)
+        n = len(ids)
+        centres = np.empty((n, 2))
+        headings = np.empty(n)
+        speeds = np.empty(n)
+        lengths = np.empty(n)
+        widths = np.empty(n)
+        parked = np.zeros(n, dtype=bool)
+        for k, vid in enumerate(ids):
+            fx, fy = api.getPosition(vid)
+            psi = math.radians(90.0 - api.getAngle(vid))
+            length = api.getLength(vid)
+            centres[k] = fx - 0.5 * length * math.cos(psi), fy - 0.5 * length * math.sin(psi)
+            headings[k] = psi
+            speeds[k] = api.getSpeed(vid)
+            lengths[k] = length
+            widths[k] = api.getWidth(vid)
+            parked[k] = api.isStoppedParking(vid)
+        return Traffic(ids, centres, headings, speeds, lengths, widths, parked)
+
+    # -- the ego -------------------------------------------------------------------------------
+    def add_ego(self, state: VehicleState, edge: str) -> None:
+        """Insert the ego (length/width from the vehicle params) and place it at ``state``."""
+        api = self.api
+        p = self.vehicle
+        api.route.add(EGO_ROUTE, [edge])
+        api.vehicletype.copy("DEFAULT_VEHTYPE", EGO_TYPE)
+        api.vehicletype.setLength(EGO_TYPE, p.length)
+        api.vehicletype.setWidth(EGO_TYPE, p.width)
+        api.vehicletype.setMinGap(EGO_TYPE, 0.0)
+        api.vehicletype.setColor(EGO_TYPE, (220, 30, 30, 255))
+        api.vehicle.add(EGO_ID, EGO_ROUTE, typeID=EGO_TYPE, depart="now")
+        api.vehicle.setSpeedMode(EGO_ID, 0)
+        self._ego_added = True
+        self.place_ego(state)
+
+    def place_ego(self, state: VehicleState) -> None:
+        """``moveToXY`` the ego to ``state`` (must be called in every single step)."""
+        x, y, angle = to_sumo_pose(state, self.vehicle)
+        api = self.api.vehicle
+        api.moveToXY(EGO_ID, "", -1, x, y, angle, keepRoute=2)
+        api.setSpeed(EGO_ID, abs(state.v))
+
+    def ego_pose(self) -> tuple[float, float, float]:
+        """The ego's rear-axle pose as SUMO holds it (x [m], y [m], psi [rad])."""
+        api = self.api.vehicle
+        fx, fy = api.getPosition(EGO_ID)
+        return from_sumo_pose(fx, fy, api.getAngle(EGO_ID), self.vehicle)
+
+    # -- other vehicles --------------------------------------------------------------------------
+    def hold(self, vid: str, hold: bool) -> None:
+        """Make a background car stop for the ego (``hold``) or drive on by itself again."""
+        api = self.api.vehicle
+        if hold:
+            api.setSpeed(vid, 0.0)
+        else:
+            api.setSpeed(vid, -1.0)

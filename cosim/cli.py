@@ -1,0 +1,198 @@
+"""The ``parkcosim`` command line: plan, run, train-nn (and analyze, compare, batch).
+
+Every error a user can cause is one of our exception types; ``main`` prints its message without a
+traceback and returns exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from control import ControlError
+from cosim.errors import CosimError
+from planner import PlannerError
+from sumo_net import NetBuildError, ScenarioError
+
+USER_ERRORS: tuple[type[Exception], ...] = (
+    CosimError,
+    ScenarioError,
+    NetBuildError,
+    PlannerError,
+    ControlError,
+)
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from cosim import plots
+    from cosim.loop import RunConfig, _straighten_entry, goal_pose
+    from cosim.result import ensure_writable
+    from planner import orientation_marks, solve_field
+    from sumo_net import build, occupancy_grid, parked_footprints, resolve_scenario
+
+    out = Path(args.out)
+    ensure_writable(out, args.force)
+    scenario = resolve_scenario(args.scenario)
+    config = RunConfig(resolution=args.resolution, planner_method=args.method)
+    params = config.vehicle
+    out.mkdir(parents=True, exist_ok=True)
+    built = build(scenario, out / "sumo")
+    geometry = built.geometry
+    parked = parked_footprints(geometry, scenario.occupied)
+    grid = occupancy_grid(
+        geometry,
+        args.resolution,
+        obstacles=parked,
+        inflation=params.width / 2 + config.safety_margin,
+    )
+    bay = geometry.bay(scenario.goal_bay)
+    goal, heading = goal_pose(bay, params)
+    start = (scenario.ego_start.x, scenario.ego_start.y)
+    field = solve_field(grid, goal=(float(goal[0]), float(goal[1])), method=args.method)
+    path = _straighten_entry(field.descend(start), bay, goal, heading, params)
+    marks = orientation_marks(path, spacing=config.mark_spacing)
+    figures = plots.plan_figures(
+        out / "figures",
+        geometry=geometry,
+        parked=parked,
+        grid=grid,
+        field=field,
+        path=path,
+        marks=marks,
+        start=start,
+        goal=(float(goal[0]), float(goal[1])),
+        goal_bay=scenario.goal_bay,
+    )
+    info = {
+        "scenario": scenario.name,
+        "grid_shape": list(grid.shape),
+        "resolution_m": args.resolution,
+        "method": field.method,
+        "iterations": int(field.iterations),
+        "seconds": float(field.seconds),
+        "path_length_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
+        "marks": len(marks),
+        "figures": [str(p.relative_to(out)) for p in figures],
+    }
+    (out / "plan.json").write_text(json.dumps(info, indent=2) + "\n")
+    np.savez(out / "plan.npz", path=path, marks=marks)
+    print(json.dumps(info, indent=2))
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from cosim.loop import RunConfig
+    from cosim.result import ensure_writable, simulate, write_run
+
+    out = Path(args.out)
+    ensure_writable(out, args.force)
+    config = RunConfig(
+        seed=args.seed,
+        policy=args.policy,
+        tracker=args.tracker,
+        resolution=args.resolution,
+        planner_method=args.method,
+        gui=args.gui,
+    )
+    result = simulate(args.scenario, config)
+    write_run(result, out, force=args.force, figures=not args.no_figures)
+    s = result.summary
+    print(
+        f"{s['scenario']} seed {s['seed']} policy {s['policy']}: {s['outcome']} after "
+        f"{s['sim_time_s']:.1f} s simulated ({s['wall_time_s']:.2f} s wall), "
+        f"final position error {s['final_position_error_m']:.2f} m, {s['switches']} switches, "
+        f"{s['fc_steps']} FC steps, min clearance {s['min_clearance_m']:.2f} m → {out}"
+    )
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    from control.train import TrainConfig, train
+
+    from cosim import plots
+
+    out = Path(args.out) if args.out else None
+    config = TrainConfig() if args.epochs is None else TrainConfig(epochs=args.epochs)
+    result = train(config, seed=args.seed, out=out, progress=not args.quiet)
+    curve = (
+        Path(args.loss_curve)
+        if args.loss_curve
+        else (out.with_suffix(".loss.png") if out else Path(tempfile.gettempdir()) / "loss.png")
+    )
+    plots.loss_curve(list(result.losses), curve)
+    print(f"trained: final loss {result.losses[-1]:.4g}; loss curve → {curve}")
+    if out:
+        print(f"weights → {out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="parkcosim",
+        description="SUMO co-simulation of car-park navigation (harmonic potential field, "
+        "NN tracker, Mamdani fuzzy avoider).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("plan", help="plan a path with the harmonic potential field, draw figures")
+    p.add_argument("scenario", help="e1, e2, random:SEED or a scenario .toml file")
+    p.add_argument("--out", required=True, help="output folder (must be empty unless --force)")
+    p.add_argument("--resolution", type=float, default=0.1, help="grid cell size [m]")
+    p.add_argument("--method", default=None, help="field solver (default: the planner's)")
+    p.add_argument("--force", action="store_true", help="replace a non-empty --out")
+    p.set_defaults(func=_plan)
+
+    p = sub.add_parser("run", help="co-simulate one scenario in SUMO")
+    p.add_argument("scenario", help="e1, e2, random:SEED or a scenario .toml file")
+    p.add_argument("--out", required=True, help="run folder (must be empty unless --force)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--policy", default="smooth", choices=("paper", "smooth"))
+    p.add_argument("--tracker", default="nn", choices=("nn", "pure-pursuit"))
+    p.add_argument("--resolution", type=float, default=0.1, help="planner grid cell [m]")
+    p.add_argument("--method", default=None, help="field solver (default: the planner's)")
+    p.add_argument("--gui", action="store_true", help="watch in sumo-gui (through traci)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--force", action="store_true", help="replace a non-empty --out")
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("train-nn", help="train the NN tracker reproducibly")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="weights file to write (.pt)")
+    p.add_argument("--epochs", type=int, default=None, help="override the configured epochs")
+    p.add_argument("--loss-curve", default=None, help="PNG of the loss (default: beside --out)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_train)
+
+    try:
+        from cosim import cli_batch
+    except ImportError:  # analysis/batch commands not installed in this build
+        cli_batch = None  # type: ignore[assignment]
+    if cli_batch is not None:
+        cli_batch.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``parkcosim`` and ``python -m cosim``."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        result: Any = args.func(args)
+    except USER_ERRORS as exc:
+        print(f"parkcosim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("parkcosim: interrupted", file=sys.stderr)
+        return 130
+    return int(result or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

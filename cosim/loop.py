@@ -1,0 +1,494 @@
+"""The co-simulation step loop: SUMO traffic around our planned and controlled ego car.
+
+One run: build the SUMO files → start SUMO → warm up until the parked cars stand in their bays →
+occupancy grid from the lot and the parked cars SUMO reports → harmonic field, path and marks →
+every step: read SUMO, sonar, conflict prediction, NN and FC, supervisor, kinematic step,
+``moveToXY``, ``simulationStep``, our own collision check, one log record → stop at the goal, on a
+collision or at the timeout.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from control import (
+    Command,
+    FuzzyAvoider,
+    NNTracker,
+    PurePursuit,
+    Situation,
+    SonarConfig,
+    Supervisor,
+    SupervisorConfig,
+    VehicleParams,
+    VehicleState,
+    footprint,
+    predict_path_conflict,
+    sonar_scan,
+    step_vehicle,
+)
+from cosim.adapter import SumoAdapter, Traffic, rectangles
+from cosim.errors import CosimError
+from cosim.geometry import (
+    overlaps,
+    path_progress,
+    points_in_polygon,
+    polygon_distances,
+    polygon_segments_distance,
+)
+from cosim.pullout import PullOut
+from planner import orientation_marks, solve_field
+from sumo_net import Bay, BuiltScenario, Scenario, build, occupancy_grid
+
+POLICIES = ("paper", "smooth")
+TRACKERS = ("nn", "pure-pursuit")
+OUTCOMES = ("reached_goal", "collision", "timeout")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything about one co-simulation except the scenario."""
+
+    seed: int = 0
+    policy: str = "smooth"
+    tracker: str = "nn"
+    step_length: float = 0.1  # [s] SUMO step
+    control_period: float = 0.1  # [s] controller period (a multiple of the step length)
+    resolution: float = 0.1  # [m] planner grid cell
+    planner_method: str | None = None  # None: the planner's default
+    safety_margin: float = 0.15  # [m] inflation beyond the ego's half-width (safety range)
+    mark_spacing: float = 2.0  # [m] between orientation marks
+    horizon: float = 4.0  # [s] conflict prediction horizon
+    mark_reach: float = 4.0  # [m] a mark farther than this is "lost" (paper's trigger)
+    mark_fov: float = math.radians(75.0)  # [rad] half-angle in which a mark is "seen"
+    yield_time_gap: float = 2.0  # [s] background cars keep this far ahead of the ego (at speed)
+    goal_position_tol: float = 0.5  # [m] body centre to bay centre
+    goal_heading_tol: float = math.radians(10.0)  # [rad]
+    goal_speed_tol: float = 0.05  # [m/s]
+    warmup_max: float = 30.0  # [s]
+    gui: bool = False
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    sonar: SonarConfig = field(default_factory=SonarConfig)
+
+    def __post_init__(self) -> None:
+        if self.policy not in POLICIES:
+            raise CosimError(f"unknown policy {self.policy!r}: choose one of {', '.join(POLICIES)}")
+        if self.tracker not in TRACKERS:
+            raise CosimError(f"unknown tracker {self.tracker!r}: choose one of {TRACKERS}")
+        for name in ("step_length", "control_period", "resolution", "horizon", "mark_spacing"):
+            if not getattr(self, name) > 0:
+                raise CosimError(f"RunConfig.{name} must be > 0, got {getattr(self, name)!r}")
+        ratio = self.control_period / self.step_length
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise CosimError(
+                f"control_period {self.control_period} s must be a whole multiple of the step "
+                f"length {self.step_length} s"
+            )
+
+    @property
+    def steps_per_control(self) -> int:
+        """SUMO steps per controller period."""
+        return round(self.control_period / self.step_length)
+
+
+@dataclass
+class Plan:
+    """What the planner produced for one run."""
+
+    grid: Any  # planner.OccupancyGrid
+    field: Any  # planner field
+    goal: np.ndarray  # (2,) rear-axle target [m]
+    path: np.ndarray  # (k, 2) [m]
+    marks: np.ndarray  # (m, 3) x, y [m], heading [rad]
+    seconds: float  # planner wall time [s]
+
+
+@dataclass
+class RawRun:
+    """Records of one run before they become DataFrames (see :mod:`cosim.result`)."""
+
+    scenario: Scenario
+    config: RunConfig
+    built: BuiltScenario
+    plan: Plan
+    steps: list[tuple]
+    tracks: list[tuple]
+    summary: dict[str, Any]
+
+
+STEP_COLUMNS = (
+    "step",
+    "t",
+    "x",
+    "y",
+    "psi",
+    "v",
+    "steer",
+    "accel",
+    "steer_actual",
+    "mode",
+    "blend",
+    "reason",
+    "mark_index",
+    "cross_track_error",
+    "nearest_sonar",
+    "clearance",
+    "boundary_clearance",
+    "conflict",
+    "n_moving",
+    "nn_steer",
+    "nn_accel",
+    "fc_steer",
+    "fc_accel",
+    "fc_fired",
+    "position_error",
+    "heading_error",
+)
+TRACK_COLUMNS = ("step", "t", "id", "x", "y", "psi", "speed", "parked")
+
+
+def wrap(angle: float) -> float:
+    """Angle wrapped to (-pi, pi] [rad]."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def goal_pose(bay: Bay, params: VehicleParams) -> tuple[np.ndarray, float]:
+    """Rear-axle target [m] and heading [rad] of the ego standing centred, nose-in, in ``bay``."""
+    h = float(bay.heading)
+    centre = np.asarray(bay.centre, dtype=float)
+    return centre - params.rear_to_centre * np.array([math.cos(h), math.sin(h)]), h
+
+
+def make_plan(
+    built: BuiltScenario, scenario: Scenario, parked: np.ndarray, config: RunConfig
+) -> Plan:
+    """Occupancy grid from the lot and the parked cars' rectangles, field, path and marks."""
+    t0 = time.perf_counter()
+    params = config.vehicle
+    geometry = built.geometry
+    grid = occupancy_grid(
+        geometry,
+        config.resolution,
+        obstacles=parked,
+        inflation=params.width / 2 + config.safety_margin,
+    )
+    bay = geometry.bay(scenario.goal_bay)
+    goal, heading = goal_pose(bay, params)
+    start = np.array([scenario.ego_start.x, scenario.ego_start.y])
+    fld = solve_field(grid, goal=(float(goal[0]), float(goal[1])), method=config.planner_method)
+    path = fld.descend((float(start[0]), float(start[1])))
+    path = _straighten_entry(path, bay, goal, heading, params)
+    marks = orientation_marks(path, spacing=config.mark_spacing)
+    marks[-1, 2] = heading
+    return Plan(grid, fld, goal, path, marks, time.perf_counter() - t0)
+
+
+def _straighten_entry(
+    path: np.ndarray, bay: Bay, goal: np.ndarray, heading: float, params: VehicleParams
+) -> np.ndarray:
+    """Replace the part of the path inside the bay's approach with the straight bay axis.
+
+    The field's path enters a bay along the middle of the free space; a car must be aligned with
+    the bay axis before its front passes the neighbours, so the last ``wheelbase`` metres before the
+    goal run straight along the axis (what a driver does).
+    """
+    axis = np.array([math.cos(heading), math.sin(heading)])
+    lead = params.wheelbase  # [m] straight run before the rear-axle target
+    along = (path - goal) @ axis  # [m] signed distance along the bay axis (negative: before)
+    keep = along < -lead
+    if not keep.any():
+        return path
+    last = int(np.nonzero(keep)[0][-1])
+    straight = goal[None] + np.linspace(-lead, 0.0, 8)[:, None] * axis[None]
+    return np.vstack([path[: last + 1], straight])
+
+
+def run_scenario(
+    scenario: Scenario, config: RunConfig | None = None, work_dir: Path | None = None
+) -> RawRun:
+    """Run one co-simulation of ``scenario``; SUMO files go to ``work_dir`` (a temp dir if None)."""
+    config = config or RunConfig()
+    if work_dir is None:
+        with tempfile.TemporaryDirectory(prefix="parkcosim-") as tmp:
+            return _run(scenario, config, Path(tmp))
+    return _run(scenario, config, Path(work_dir))
+
+
+def _yield_to_ego(
+    sim: SumoAdapter, traffic: Traffic, ego_rect: np.ndarray, held: set[str], config: RunConfig
+) -> None:
+    """Stop background cars whose forward corridor the ego's footprint blocks (2-D yielding)."""
+    moving = np.nonzero(~traffic.parked)[0]
+    now_held: set[str] = set()
+    if len(moving):
+        speed = np.maximum(traffic.speeds[moving], 0.0)
+        reach = 2.0 + config.yield_time_gap * speed  # [m] corridor beyond the front bumper
+        lengths = traffic.lengths[moving] + reach
+        # corridor rectangle: from the car's rear to `reach` beyond its front, 0.6 m wider
+        shift = reach / 2.0
+        h = traffic.headings[moving]
+        centres = traffic.centres[moving] + shift[:, None] * np.stack([np.cos(h), np.sin(h)], 1)
+        corridors = rectangles(centres, h, lengths, traffic.widths[moving] + 0.6)
+        blocked = overlaps(ego_rect, corridors)
+        now_held = {traffic.ids[i] for i, b in zip(moving, blocked, strict=True) if b}
+    for vid in now_held - held:
+        if not vid.startswith("leave_"):
+            sim.hold(vid, True)
+    for vid in held - now_held:
+        if vid in traffic.ids and not vid.startswith("leave_"):
+            sim.hold(vid, False)
+    held.clear()
+    held.update(now_held)
+
+
+def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
+    wall0 = time.perf_counter()
+    timers = {"sumo": 0.0, "planner": 0.0, "controllers": 0.0, "checks": 0.0}
+    params = config.vehicle
+    built = build(scenario, work_dir)
+    geometry = built.geometry
+    rng = np.random.default_rng(config.seed)
+    boundary = np.asarray(geometry.boundary, dtype=float)
+    boundary_segments = np.asarray(geometry.boundary_segments(), dtype=float)
+    bay = geometry.bay(scenario.goal_bay)
+    goal_centre = np.asarray(bay.centre, dtype=float)
+    goal_heading = float(bay.heading)
+
+    tracker: Any = NNTracker.load_default() if config.tracker == "nn" else PurePursuit()
+    tracker.reset()
+    avoider = FuzzyAvoider.default()
+    supervisor = Supervisor(SupervisorConfig(policy=config.policy))
+    supervisor.reset()
+    beam_angles = config.sonar.beam_angles
+
+    steps: list[tuple] = []
+    tracks: list[tuple] = []
+    outcome = "timeout"
+    collided_with: str | None = None
+    dt = config.step_length
+    n_steps = int(round(scenario.timeout / dt))
+
+    t_s = time.perf_counter()
+    with SumoAdapter(built.sumocfg_file, seed=config.seed, step_length=dt, gui=config.gui) as sim:
+        parked_ids = {f"parked_{b}" for b in scenario.occupied}
+        sim.warm_up(parked_ids, config.warmup_max)
+        traffic = sim.traffic()
+        timers["sumo"] += time.perf_counter() - t_s
+
+        plan = make_plan(built, scenario, traffic.rects[traffic.parked], config)
+        timers["planner"] += plan.seconds
+        path = plan.path
+
+        t_s = time.perf_counter()
+        start = scenario.ego_start
+        state = VehicleState(start.x, start.y, start.psi, 0.0, 0.0)
+        sim.add_ego(state, _nearest_edge(geometry, np.array([start.x, start.y])))
+        pullouts = {
+            car.bay: PullOut(car, geometry, params_length=4.5, params_width=1.8)
+            for car in scenario.leaving
+        }
+        t0 = sim.time
+        timers["sumo"] += time.perf_counter() - t_s
+
+        prev_centres: dict[str, np.ndarray] = {}
+        held: set[str] = set()
+        progress = 0
+        cmd = Command(0.0, 0.0)
+        decision = None
+        nn_cmd = fc_cmd = cmd
+        fired = True
+        mark_index = 0
+        for k in range(n_steps):
+            t = sim.time - t0
+            # -- read SUMO -------------------------------------------------------------------
+            t_s = time.perf_counter()
+            for po in pullouts.values():
+                po.update(sim, t, footprint(state, params))
+            traffic = sim.traffic()
+            timers["sumo"] += time.perf_counter() - t_s
+
+            t_c = time.perf_counter()
+            rects = traffic.rects
+            vel = np.zeros((len(traffic), 2))
+            for i, vid in enumerate(traffic.ids):
+                prev = prev_centres.get(vid)
+                if prev is not None:
+                    vel[i] = (traffic.centres[i] - prev) / dt
+            prev_centres = {vid: traffic.centres[i] for i, vid in enumerate(traffic.ids)}
+            moving = ~traffic.parked & (np.linalg.norm(vel, axis=1) > 0.05)
+            ego_rect = footprint(state, params)
+
+            # -- our own collision check and clearances --------------------------------------
+            clear = polygon_distances(ego_rect, rects)
+            clearance = float(clear.min()) if len(clear) else float("inf")
+            boundary_clearance = polygon_segments_distance(ego_rect, boundary_segments)
+            outside = ~points_in_polygon(ego_rect, boundary)
+            hit = np.nonzero(clear <= 0.0)[0]
+            timers["checks"] += time.perf_counter() - t_c
+
+            # -- controllers (every control period) ------------------------------------------
+            t_c = time.perf_counter()
+            point = np.array([state.x, state.y])
+            progress, cte = path_progress(path, point, progress, window=80)
+            conflict = False
+            if k % config.steps_per_control == 0:
+                ranges = sonar_scan(state, params, rects, boundary_segments, config.sonar, rng)
+                nn_cmd, mark_index, _done = tracker.command(state, plan.marks)
+                mark = plan.marks[min(mark_index, len(plan.marks) - 1)]
+                rel = mark[:2] - point
+                bearing = wrap(math.atan2(rel[1], rel[0]) - state.psi)
+                fc_cmd, fired = avoider.command(ranges, beam_angles, bearing, state.v)
+                ahead = path[progress : progress + 120]
+                if moving.any() and len(ahead) > 1:
+                    radius = 0.5 * np.hypot(traffic.lengths[moving], traffic.widths[moving])
+                    flags = predict_path_conflict(
+                        ahead,
+                        state,
+                        params,
+                        traffic.centres[moving],
+                        vel[moving],
+                        radius,
+                        config.horizon,
+                        config.control_period,
+                    )
+                    conflict = bool(np.any(flags))
+                in_reach = bool(
+                    np.linalg.norm(rel) <= config.mark_reach and abs(bearing) <= config.mark_fov
+                )
+                situation = Situation(
+                    t=t,
+                    conflict=conflict,
+                    nearest_range=float(ranges.min()),
+                    marks_in_reach=in_reach,
+                    cross_track_error=cte,
+                )
+                cmd, decision = supervisor.step(situation, nn_cmd, fc_cmd, config.control_period)
+                nearest_sonar = float(ranges.min())
+            timers["controllers"] += time.perf_counter() - t_c
+
+            centre = point + params.rear_to_centre * np.array(
+                [math.cos(state.psi), math.sin(state.psi)]
+            )
+            pos_err = float(np.linalg.norm(centre - goal_centre))
+            head_err = abs(wrap(state.psi - goal_heading))
+            assert decision is not None  # set at k == 0
+            steps.append(
+                (
+                    k,
+                    round(t, 6),
+                    state.x,
+                    state.y,
+                    state.psi,
+                    state.v,
+                    cmd.steer,
+                    cmd.accel,
+                    state.steer,
+                    decision.mode,
+                    decision.blend,
+                    decision.reason,
+                    mark_index,
+                    cte,
+                    nearest_sonar,
+                    clearance,
+                    boundary_clearance,
+                    conflict,
+                    int(moving.sum()),
+                    nn_cmd.steer,
+                    nn_cmd.accel,
+                    fc_cmd.steer,
+                    fc_cmd.accel,
+                    fired,
+                    pos_err,
+                    head_err,
+                )
+            )
+            for i, vid in enumerate(traffic.ids):
+                if not traffic.parked[i] or k == 0:
+                    c = traffic.centres[i]
+                    tracks.append(
+                        (
+                            k,
+                            round(t, 6),
+                            vid,
+                            c[0],
+                            c[1],
+                            traffic.headings[i],
+                            traffic.speeds[i],
+                            bool(traffic.parked[i]),
+                        )
+                    )
+
+            if len(hit) or outside.any():
+                outcome = "collision"
+                collided_with = traffic.ids[int(hit[0])] if len(hit) else "lot boundary"
+                break
+            if (
+                pos_err <= config.goal_position_tol
+                and head_err <= config.goal_heading_tol
+                and abs(state.v) <= config.goal_speed_tol
+            ):
+                outcome = "reached_goal"
+                break
+
+            # -- move the ego and step SUMO --------------------------------------------------
+            t_c = time.perf_counter()
+            state = step_vehicle(state, cmd, dt, params)
+            timers["controllers"] += time.perf_counter() - t_c
+            t_s = time.perf_counter()
+            _yield_to_ego(sim, traffic, footprint(state, params), held, config)
+            sim.place_ego(state)
+            sim.step()
+            timers["sumo"] += time.perf_counter() - t_s
+
+    last = steps[-1]
+    modes = [s[9] for s in steps]
+    acting = ["FC" if m != "NN" else "NN" for m in modes]
+    switches = sum(1 for a, b in zip(acting, acting[1:], strict=False) if a != b)
+    summary: dict[str, Any] = {
+        "scenario": scenario.name,
+        "seed": config.seed,
+        "policy": config.policy,
+        "tracker": config.tracker,
+        "outcome": outcome,
+        "collided_with": collided_with,
+        "steps": len(steps),
+        "sim_time_s": round(len(steps) * dt, 6),
+        "wall_time_s": time.perf_counter() - wall0,
+        "final_position_error_m": last[24],
+        "final_heading_error_rad": last[25],
+        "switches": switches,
+        "fc_steps": sum(1 for m in modes if m != "NN"),
+        "min_clearance_m": min(s[15] for s in steps),
+        "min_boundary_clearance_m": min(s[16] for s in steps),
+        "conflict_steps": sum(1 for s in steps if s[17]),
+        "fc_fallback_steps": sum(1 for s in steps if not s[23]),
+        "planner_method": plan.field.method,
+        "planner_seconds": plan.seconds,
+        "planner_iterations": int(plan.field.iterations),
+        "path_length_m": float(np.linalg.norm(np.diff(plan.path, axis=0), axis=1).sum()),
+        "marks": len(plan.marks),
+        "goal_bay": scenario.goal_bay,
+        "step_length_s": dt,
+        "control_period_s": config.control_period,
+        "timing_s": {name: round(v, 4) for name, v in timers.items()},
+    }
+    return RawRun(scenario, config, built, plan, steps, tracks, summary)
+
+
+def _nearest_edge(geometry: Any, point: np.ndarray) -> str:
+    """The edge whose lane centre line passes closest to ``point`` (where the ego is inserted)."""
+    best, best_d = None, math.inf
+    for lane_id, line in geometry.lanes.items():
+        d = float(np.min(np.linalg.norm(np.asarray(line) - point, axis=1)))
+        if d < best_d:
+            best, best_d = lane_id, d
+    if best is None:
+        raise CosimError("the lot geometry has no lanes to insert the ego on")
+    return best.rsplit("_", 1)[0]

@@ -1,0 +1,274 @@
+"""Figures in the manner of the paper: sensed car park, potential and vector field, path (Figs.
+1, 2, 4-6), simulated navigation and per-step control type, turning angle and acceleration
+(Figs. 7-14), and the NN training loss curve."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
+
+if TYPE_CHECKING:
+    from cosim.result import RunResult
+
+MODE_COLOURS = {"NN": "tab:blue", "blend": "tab:purple", "FC": "tab:orange"}
+
+
+def _lot(ax: Any, geometry: Any, parked: np.ndarray, goal_bay: str | None = None) -> None:
+    """Draw the lot outline, drivable area, bays and parked cars."""
+    ax.add_collection(
+        PolyCollection(
+            [np.asarray(p) for p in geometry.drivable],
+            facecolors="0.93",
+            edgecolors="none",
+            zorder=0,
+        )
+    )
+    bays = [np.asarray(b.polygon) for b in geometry.bays]
+    ax.add_collection(PolyCollection(bays, facecolors="none", edgecolors="0.55", lw=0.6, zorder=1))
+    if goal_bay is not None:
+        ax.add_collection(
+            PolyCollection(
+                [np.asarray(geometry.bay(goal_bay).polygon)],
+                facecolors="palegreen",
+                edgecolors="green",
+                lw=1.2,
+                zorder=1,
+            )
+        )
+    if len(parked):
+        ax.add_collection(
+            PolyCollection(list(parked), facecolors="0.25", edgecolors="k", lw=0.5, zorder=2)
+        )
+    b = np.asarray(geometry.boundary)
+    ax.plot(*np.vstack([b, b[:1]]).T, color="k", lw=1.5, zorder=3)
+    xmin, ymin, xmax, ymax = geometry.bounds
+    ax.set_xlim(xmin - 1, xmax + 1)
+    ax.set_ylim(ymin - 1, ymax + 1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+
+
+def _display_potential(potential: np.ndarray, occupied: np.ndarray) -> np.ndarray:
+    """Rank-normalised potential in [0, 1] for display (the raw values span many decades)."""
+    shown = np.full(potential.shape, np.nan)
+    free = ~occupied
+    vals = potential[free]
+    if vals.size:
+        order = np.argsort(np.argsort(vals, kind="stable"), kind="stable")
+        shown[free] = order / max(len(vals) - 1, 1)
+    return shown
+
+
+def plan_figures(
+    out: Path,
+    *,
+    geometry: Any,
+    parked: np.ndarray,
+    grid: Any,
+    field: Any,
+    path: np.ndarray,
+    marks: np.ndarray,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    goal_bay: str,
+) -> list[Path]:
+    """The paper's Figs. 4 (sensed car park), 5 (potential field), 2 (vector field), 6 (path)."""
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    fig, ax = plt.subplots(figsize=(10, 6.5))
+    _lot(ax, geometry, parked, goal_bay)
+    ax.plot(*start, "o", color="tab:red", ms=9, label="start S")
+    ax.plot(*goal, "*", color="green", ms=14, label="goal G")
+    ax.set_title("Sensed car park: bays, parked cars, start and goal (cf. paper Fig. 4)")
+    ax.legend(loc="upper right")
+    written.append(_save(fig, out / "sensed_car_park.png"))
+
+    fig, ax = plt.subplots(figsize=(10, 6.5))
+    shown = _display_potential(field.potential, grid.occupied)
+    im = ax.imshow(
+        shown, origin="lower", extent=grid.extent, cmap="viridis", interpolation="nearest"
+    )
+    ax.imshow(
+        np.where(grid.occupied, 1.0, np.nan),
+        origin="lower",
+        extent=grid.extent,
+        cmap="Greys",
+        vmin=0,
+        vmax=1.2,
+        interpolation="nearest",
+    )
+    ax.plot(path[:, 0], path[:, 1], color="w", lw=2, label="path")
+    ax.plot(marks[:, 0], marks[:, 1], "o", color="tab:red", ms=3.5, label="orientation marks")
+    ax.plot(*goal, "*", color="yellow", ms=14)
+    fig.colorbar(im, ax=ax, shrink=0.7, label="potential U, rank-normalised (0 goal … 1 highest)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(
+        f"Harmonic potential field ({field.method}, {grid.shape[1]}×{grid.shape[0]} cells, "
+        f"{field.seconds:.2f} s) with path and marks (cf. Figs. 1, 5)"
+    )
+    ax.legend(loc="upper right")
+    written.append(_save(fig, out / "potential_field.png"))
+
+    fig, ax = plt.subplots(figsize=(10, 6.5))
+    fx, fy = field.vector_field()
+    ny, nx = fx.shape
+    step = max(1, int(round(max(nx, ny) / 70)))
+    jj, ii = np.mgrid[0:ny:step, 0:nx:step]
+    x0, x1, y0, y1 = grid.extent
+    xs = x0 + (ii + 0.5) * (x1 - x0) / nx
+    ys = y0 + (jj + 0.5) * (y1 - y0) / ny
+    u, v = fx[jj, ii], fy[jj, ii]
+    norm = np.hypot(u, v)
+    ok = (norm > 0) & ~grid.occupied[jj, ii]
+    ax.imshow(
+        np.where(grid.occupied, 1.0, np.nan),
+        origin="lower",
+        extent=grid.extent,
+        cmap="Greys",
+        vmin=0,
+        vmax=1.2,
+        interpolation="nearest",
+    )
+    ax.quiver(
+        xs[ok],
+        ys[ok],
+        (u / np.where(norm > 0, norm, 1))[ok],
+        (v / np.where(norm > 0, norm, 1))[ok],
+        color="tab:blue",
+        scale=80,
+        width=0.0015,
+    )
+    ax.plot(*goal, "*", color="green", ms=14)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("Vector field F = -grad U, directions (cf. Fig. 2); black: inflated obstacles")
+    written.append(_save(fig, out / "vector_field.png"))
+
+    fig, ax = plt.subplots(figsize=(10, 6.5))
+    _lot(ax, geometry, parked, goal_bay)
+    ax.plot(path[:, 0], path[:, 1], color="tab:blue", lw=2, label="path")
+    ax.quiver(
+        marks[:, 0],
+        marks[:, 1],
+        np.cos(marks[:, 2]),
+        np.sin(marks[:, 2]),
+        color="tab:red",
+        scale=40,
+        width=0.003,
+        label="orientation marks",
+    )
+    ax.plot(*start, "o", color="tab:red", ms=9, label="S")
+    ax.plot(*goal, "*", color="green", ms=14, label="G")
+    ax.set_title(f"Computed path from S to G, {len(marks)} orientation marks (cf. Fig. 6)")
+    ax.legend(loc="upper right")
+    written.append(_save(fig, out / "path.png"))
+    return written
+
+
+def run_figures(result: RunResult, out: Path) -> list[Path]:
+    """Simulated navigation (Figs. 7/11) and control type / turning angle / acceleration."""
+    out.mkdir(parents=True, exist_ok=True)
+    raw = result.raw
+    steps = result.steps
+    tracks = result.tracks
+    written = []
+    assert raw is not None
+    geometry = raw.built.geometry
+    first = tracks[(tracks["step"] == tracks["step"].min()) & tracks["parked"]]
+    parked = _rects_from_tracks(first)
+
+    fig, ax = plt.subplots(figsize=(11, 7))
+    _lot(ax, geometry, parked, raw.scenario.goal_bay)
+    ax.plot(result.path[:, 0], result.path[:, 1], "--", color="0.4", lw=1.2, label="planned path")
+    ax.plot(result.marks[:, 0], result.marks[:, 1], "o", color="0.4", ms=2.5)
+    for _vid, g in tracks[~tracks["parked"]].groupby("id", sort=True):
+        ax.plot(g["x"], g["y"], color="tab:green", lw=1.5, alpha=0.8)
+        ax.plot(g["x"].iloc[-1], g["y"].iloc[-1], "s", color="tab:green", ms=5)
+    pts = steps[["x", "y"]].to_numpy()
+    segs = np.stack([pts[:-1], pts[1:]], axis=1)
+    colours = [MODE_COLOURS.get(m, "k") for m in steps["mode"].astype(str).to_numpy()[:-1]]
+    ax.add_collection(LineCollection(segs, colors=colours, lw=2.8, zorder=4))
+    for mode, colour in MODE_COLOURS.items():
+        ax.plot([], [], color=colour, lw=3, label=f"ego: {mode}")
+    ax.plot([], [], color="tab:green", lw=1.5, label="other cars")
+    s = result.summary
+    ax.set_title(
+        f"{s['scenario']} — policy {s['policy']}, seed {s['seed']}: {s['outcome']}, "
+        f"{s['switches']} switches, min clearance {s['min_clearance_m']:.2f} m (cf. Figs. 7, 11)"
+    )
+    ax.legend(loc="upper right", fontsize=8)
+    written.append(_save(fig, out / "navigation.png"))
+
+    fig, axes = plt.subplots(3, 1, figsize=(11, 7.5), sharex=True)
+    k = steps["step"].to_numpy()
+    fc = steps["blend"].to_numpy()
+    axes[0].step(k, fc, where="post", color="tab:orange")
+    axes[0].set_yticks([0, 1], ["NN", "FC"])
+    axes[0].set_ylabel("control type")
+    conflict = steps["conflict"].to_numpy().astype(bool)
+    if conflict.any():
+        axes[0].fill_between(
+            k,
+            0,
+            1,
+            where=conflict,
+            color="tab:red",
+            alpha=0.15,
+            step="post",
+            label="moving obstacle on the path",
+        )
+        axes[0].legend(loc="upper right", fontsize=8)
+    axes[1].plot(k, steps["steer"], color="tab:blue")
+    axes[1].set_ylabel("turning angle [rad]")
+    axes[2].plot(k, steps["accel"], color="tab:blue")
+    axes[2].set_ylabel("acceleration [m/s²]")
+    axes[2].set_xlabel("sampling step")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].set_title(
+        f"{s['scenario']} ({s['policy']}): control type, turning angle, acceleration "
+        "(cf. Figs. 8-10, 12-14)"
+    )
+    written.append(_save(fig, out / "controls.png"))
+    return written
+
+
+def loss_curve(losses: list[float], out: Path, title: str = "NN tracker training") -> Path:
+    """The training loss per epoch, log scale."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.semilogy(np.arange(1, len(losses) + 1), losses, marker="o", ms=3)
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("loss")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    return _save(fig, out)
+
+
+def _rects_from_tracks(rows: Any) -> np.ndarray:
+    from cosim.adapter import rectangles
+
+    if len(rows) == 0:
+        return np.zeros((0, 4, 2))
+    centres = rows[["x", "y"]].to_numpy()
+    n = len(rows)
+    return rectangles(centres, rows["psi"].to_numpy(), np.full(n, 4.5), np.full(n, 1.8))
+
+
+def _save(fig: Any, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

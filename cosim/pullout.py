@@ -1,0 +1,137 @@
+"""A realistic pull-out of a parked car: reverse out of the bay, then SUMO drives it on.
+
+SUMO's own leaving is a jump onto the lane (see ../shared/SUMO_NOTES.md). At its leave time the
+parked car is removed and a twin is added, moved out of the bay with ``moveToXY`` along a cubic
+Bézier curve (reversing, its nose swinging round to the lane direction), and handed back to SUMO
+with ``setRoute`` on the lane it ended on.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from cosim.geometry import overlaps
+from sumo_net import LeavingCar
+
+REVERSE_SPEED = 1.0  # [m/s] while backing out
+HANDOVER_PAUSE = 1.0  # [s] standing still on the lane before driving off
+
+
+class PullOut:
+    """State machine of one leaving car: parked → reversing → handed over to SUMO."""
+
+    def __init__(self, car: LeavingCar, geometry: Any, params_length: float, params_width: float):
+        self.car = car
+        self.bay = geometry.bay(car.bay)
+        self.length = params_length  # [m]
+        self.width = params_width  # [m]
+        self.parked_id = f"parked_{car.bay}"
+        self.twin_id = f"leave_{car.bay}"
+        self.phase = "parked"
+        self.s = 0.0  # [m] arc length travelled along the curve
+        self.wait = 0.0  # [s] paused on the lane
+        self._curve = self._build_curve(geometry)
+
+    def _build_curve(self, geometry: Any) -> np.ndarray:
+        """Body-centre positions (k, 2) from the bay to the lane, sampled every 5 cm."""
+        h = float(self.bay.heading)
+        axis = np.array([math.cos(h), math.sin(h)])
+        centre0 = np.asarray(self.bay.centre, dtype=float)
+        lane = np.asarray(geometry.lanes[self._first_lane(geometry)], dtype=float)
+        entry = np.asarray(self.bay.entry, dtype=float)
+        # the lane point the car's centre backs to: nearest lane point to the entry
+        j = int(np.argmin(np.linalg.norm(lane - entry, axis=1)))
+        j = min(max(j, 1), len(lane) - 1)
+        lane_dir = lane[j] - lane[j - 1]
+        lane_dir = lane_dir / np.linalg.norm(lane_dir)
+        # back past the entry, so that the nose swings round towards lane_dir
+        end = lane[j] - lane_dir * 0.5 * self.length
+        p0, p3 = centre0, end
+        reach = 0.5 * float(np.linalg.norm(p3 - p0))
+        p1 = p0 - axis * reach
+        p2 = p3 + lane_dir * reach
+        t = np.linspace(0.0, 1.0, 400)[:, None]
+        curve = (1 - t) ** 3 * p0 + 3 * (1 - t) ** 2 * t * p1 + 3 * (1 - t) * t**2 * p2 + t**3 * p3
+        self._lane_dir = lane_dir
+        return curve
+
+    def _first_lane(self, geometry: Any) -> str:
+        edge = self.car.route[0]
+        for lane_id in geometry.lanes:
+            if lane_id == edge or lane_id.rsplit("_", 1)[0] == edge:
+                return lane_id
+        raise KeyError(f"leaving car of bay {self.car.bay}: route edge {edge!r} has no lane")
+
+    def _pose(self) -> tuple[np.ndarray, float]:
+        """Body centre and heading [rad] at the current arc length."""
+        seg = np.linalg.norm(np.diff(self._curve, axis=0), axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        s = min(self.s, cum[-1])
+        i = int(min(np.searchsorted(cum, s), len(cum) - 1))
+        j = max(i, 1)
+        motion = self._curve[j] - self._curve[j - 1]
+        heading = math.atan2(-motion[1], -motion[0])  # reversing: the nose points backwards
+        return self._curve[i], heading
+
+    @property
+    def total(self) -> float:
+        """Length of the reversing curve [m]."""
+        return float(np.linalg.norm(np.diff(self._curve, axis=0), axis=1).sum())
+
+    def update(self, sim: Any, t: float, ego_rect: np.ndarray) -> None:
+        """Advance the pull-out by one SUMO step at run time ``t`` [s]."""
+        api = sim.api.vehicle
+        dt = sim.step_length
+        if self.phase == "parked":
+            if t < self.car.leave_time:
+                return
+            type_id = api.getTypeID(self.parked_id)
+            api.remove(self.parked_id)
+            route_id = f"route_{self.twin_id}"
+            sim.api.route.add(route_id, list(self.car.route))
+            api.add(self.twin_id, route_id, typeID=type_id, depart="now")
+            api.setSpeedMode(self.twin_id, 0)
+            self.phase = "reversing"
+        if self.phase == "reversing":
+            centre, heading = self._pose()
+            ahead = centre - 0.8 * np.array([math.cos(heading), math.sin(heading)])
+            rect = _rect(ahead, heading, self.length, self.width)
+            if not overlaps(ego_rect, rect[None])[0]:  # a driver backing out waits for the ego
+                self.s += REVERSE_SPEED * dt
+            centre, heading = self._pose()
+            front = centre + 0.5 * self.length * np.array([math.cos(heading), math.sin(heading)])
+            angle = (90.0 - math.degrees(heading)) % 360.0
+            api.moveToXY(self.twin_id, "", -1, float(front[0]), float(front[1]), angle, keepRoute=2)
+            api.setSpeed(self.twin_id, 0.0)
+            if self.s >= self.total:
+                self.phase = "waiting"
+        elif self.phase == "waiting":
+            self.wait += dt
+            if self.wait >= HANDOVER_PAUSE:
+                edge = api.getRoadID(self.twin_id)
+                route = list(self.car.route)
+                if edge in route:
+                    route = route[route.index(edge) :]
+                api.setRoute(self.twin_id, route)
+                api.setSpeedMode(self.twin_id, 31)
+                api.setSpeed(self.twin_id, -1.0)
+                self.phase = "driving"
+            else:
+                centre, heading = self._pose()
+                front = centre + 0.5 * self.length * np.array(
+                    [math.cos(heading), math.sin(heading)]
+                )
+                angle = (90.0 - math.degrees(heading)) % 360.0
+                api.moveToXY(
+                    self.twin_id, "", -1, float(front[0]), float(front[1]), angle, keepRoute=2
+                )
+
+
+def _rect(centre: np.ndarray, heading: float, length: float, width: float) -> np.ndarray:
+    c, s = math.cos(heading), math.sin(heading)
+    hl, hw = length / 2, width / 2
+    local = np.array([[-hl, -hw], [hl, -hw], [hl, hw], [-hl, hw]])
+    return centre + local @ np.array([[c, s], [-s, c]])

@@ -1,0 +1,153 @@
+"""Run results as objects with ``to_pandas()``, and run folders written atomically.
+
+A run folder holds ``steps.parquet`` (one row per SUMO step), ``tracks.parquet`` (other cars),
+``plan.npz`` (path, marks, goal), ``summary.json`` and ``figures/``. It is written into a hidden
+temporary sibling and renamed into place, so a folder that exists is always complete.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from cosim.errors import RunDirError
+from cosim.loop import STEP_COLUMNS, TRACK_COLUMNS, RawRun, RunConfig, run_scenario
+from sumo_net import Scenario, resolve_scenario
+
+
+@dataclass
+class RunResult:
+    """One co-simulation: per-step records, other cars' tracks, the plan and a summary."""
+
+    steps: pd.DataFrame
+    tracks: pd.DataFrame
+    summary: dict[str, Any]
+    path: np.ndarray  # (k, 2) planned rear-axle path [m]
+    marks: np.ndarray  # (m, 3) orientation marks x, y [m], heading [rad]
+    raw: RawRun | None = None  # the in-memory run (grid, field, geometry) when freshly simulated
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The tidy per-step DataFrame."""
+        return self.steps
+
+    @classmethod
+    def from_raw(cls, raw: RawRun) -> RunResult:
+        """Build the DataFrames once, at the end of a run."""
+        steps = pd.DataFrame.from_records(raw.steps, columns=list(STEP_COLUMNS))
+        steps["mode"] = steps["mode"].astype("category")
+        steps["reason"] = steps["reason"].astype(str)
+        tracks = pd.DataFrame.from_records(raw.tracks, columns=list(TRACK_COLUMNS))
+        return cls(steps, tracks, raw.summary, raw.plan.path, raw.plan.marks, raw)
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot write {type(value).__name__} to JSON")
+
+
+def ensure_writable(out_dir: Path, force: bool) -> None:
+    """Refuse a non-empty folder unless ``force``; raise :class:`RunDirError` saying so."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise RunDirError(f"{out_dir} exists and is not a folder: choose another --out")
+    if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
+        raise RunDirError(
+            f"{out_dir} is not empty: choose another --out, or pass --force to replace it"
+        )
+
+
+def write_run(
+    result: RunResult, out_dir: Path, *, force: bool = False, figures: bool = True
+) -> Path:
+    """Write ``result`` into ``out_dir`` atomically (temp sibling, then rename)."""
+    out_dir = Path(out_dir)
+    ensure_writable(out_dir, force)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        result.steps.to_parquet(tmp / "steps.parquet", index=False)
+        result.tracks.to_parquet(tmp / "tracks.parquet", index=False)
+        np.savez(tmp / "plan.npz", path=result.path, marks=result.marks)
+        (tmp / "summary.json").write_text(
+            json.dumps(result.summary, indent=2, default=_json_default) + "\n"
+        )
+        if figures and result.raw is not None:
+            from cosim import plots  # matplotlib only when figures are asked for
+
+            plots.run_figures(result, tmp / "figures")
+        if out_dir.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old.", dir=out_dir.parent))
+            os.replace(out_dir, old / "run")
+            os.replace(tmp, out_dir)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir
+
+
+def read_run(run_dir: Path) -> RunResult:
+    """Read a run folder back; :class:`RunDirError` if it is not a complete run."""
+    run_dir = Path(run_dir)
+    needed = ("steps.parquet", "summary.json")
+    missing = [n for n in needed if not (run_dir / n).exists()]
+    if missing:
+        raise RunDirError(
+            f"{run_dir} is not a run folder (missing {', '.join(missing)}); "
+            "give a folder written by 'parkcosim run'"
+        )
+    steps = pd.read_parquet(run_dir / "steps.parquet")
+    tracks_file = run_dir / "tracks.parquet"
+    tracks = (
+        pd.read_parquet(tracks_file)
+        if tracks_file.exists()
+        else pd.DataFrame(columns=list(TRACK_COLUMNS))
+    )
+    summary = json.loads((run_dir / "summary.json").read_text())
+    path = np.zeros((0, 2))
+    marks = np.zeros((0, 3))
+    if (run_dir / "plan.npz").exists():
+        with np.load(run_dir / "plan.npz") as data:
+            path, marks = data["path"], data["marks"]
+    return RunResult(steps, tracks, summary, path, marks)
+
+
+def simulate(ref: str | Scenario, config: RunConfig | None = None) -> RunResult:
+    """Resolve a scenario reference (``e1``, ``e2``, ``random:SEED``, a TOML path) and run it."""
+    scenario = resolve_scenario(ref) if isinstance(ref, str) else ref
+    return RunResult.from_raw(run_scenario(scenario, config))
+
+
+def run_to_dir(
+    ref: str | Scenario,
+    out_dir: Path,
+    *,
+    seed: int = 0,
+    policy: str = "smooth",
+    force: bool = False,
+    figures: bool = True,
+    config: RunConfig | None = None,
+) -> dict[str, Any]:
+    """Run one co-simulation and write its folder; returns the summary.
+
+    The folder is checked *before* the run, so a refused ``out_dir`` costs no simulation.
+    """
+    ensure_writable(Path(out_dir), force)
+    if config is None:
+        config = RunConfig(seed=seed, policy=policy)
+    result = simulate(ref, config)
+    write_run(result, Path(out_dir), force=force, figures=figures)
+    return result.summary
