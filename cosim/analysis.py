@@ -261,7 +261,8 @@ def expand_run_dirs(paths: Iterable[Path]) -> list[Path]:
     out: list[Path] = []
     for p in map(Path, paths):
         if (p / "runs").is_dir() and not (p / "summary.json").exists():
-            out.extend(sorted(d for d in (p / "runs").iterdir() if (d / "summary.json").is_file()))
+            runs = (p / "runs").iterdir()
+            out.extend(sorted(d for d in runs if not d.name.startswith(".") and d.is_dir()))
         else:
             out.append(p)
     return out
