@@ -1,0 +1,1 @@
+"""Benchmarks and synthetic test rasters for parkcosim (not part of the installed packages)."""

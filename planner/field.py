@@ -1,0 +1,272 @@
+"""solve_field and the Field result: potential, vector field and steepest descent."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from planner import _kernels as K
+from planner import solvers as S
+from planner.errors import DescentError, NoPathError, PlannerError
+from planner.grid import OccupancyGrid
+
+#: Every method name ``solve_field`` accepts.
+METHODS: tuple[str, ...] = (
+    "gauss-seidel",
+    "sor",
+    "direct",
+    "multigrid",
+    "log-newton",
+    "log-gauss-seidel",
+)
+#: The method used when ``method=None``.
+DEFAULT_METHOD = "direct"
+
+_DEFAULT_TOL: dict[str, float] = {
+    "gauss-seidel": 1e-6,
+    "sor": 1e-12,
+    "direct": 0.0,
+    "multigrid": 1e-12,
+    "log-newton": 1e-10,
+    "log-gauss-seidel": 1e-10,
+}
+_DEFAULT_MAX_ITER: dict[str, int] = {
+    "gauss-seidel": 10_000_000,
+    "sor": 1_000_000,
+    "direct": 1,
+    "multigrid": 200,
+    "log-newton": 200,
+    "log-gauss-seidel": 10_000_000,
+}
+#: What ``Field.potential`` holds for each solver variable.
+TRANSFORMS = {"U": "U", "V": "-V", "W": "-log V"}
+
+
+@dataclass(frozen=True)
+class Field:
+    """A solved harmonic potential field on ``grid``.
+
+    ``potential`` (ny, nx) is lowest at the goal and highest at obstacles; ``transform`` says what
+    it holds: ``"U"`` (the paper's potential), ``"-V"`` (V = 1 - U) or ``"-log V"``; every
+    transform keeps the strict order of U between cells. Obstacles and cells not connected to the
+    goal hold the highest value. ``reachable`` marks the free cells connected to the goal.
+    """
+
+    grid: OccupancyGrid
+    goal: tuple[float, float]  # [m]
+    goal_cell: tuple[int, int]  # (i, j)
+    potential: NDArray[np.float64]
+    transform: str
+    method: str
+    iterations: int
+    seconds: float  # [s] wall time of the solve
+    converged: bool
+    reachable: NDArray[np.bool_]
+    goal_mask: NDArray[np.bool_]
+
+    def vector_field(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """F = -grad(potential) in world axes [1/m], (fx, fy) each (ny, nx); 0 at blocked cells."""
+        pot = np.where(self.reachable, self.potential, np.nan)
+        # one-sided differences next to blocked cells: replace blocked by the cell's own value
+        h = self.grid.resolution
+        p = np.pad(pot, 1, constant_values=np.nan)
+        c = p[1:-1, 1:-1]
+
+        def side(a: NDArray[np.float64]) -> NDArray[np.float64]:
+            return np.where(np.isnan(a), c, a)
+
+        east, west = side(p[1:-1, 2:]), side(p[1:-1, :-2])
+        north, south = side(p[2:, 1:-1]), side(p[:-2, 1:-1])
+        n_x = np.where(np.isnan(p[1:-1, 2:]), 0, 1) + np.where(np.isnan(p[1:-1, :-2]), 0, 1)
+        n_y = np.where(np.isnan(p[2:, 1:-1]), 0, 1) + np.where(np.isnan(p[:-2, 1:-1]), 0, 1)
+        fx = -(east - west) / (np.maximum(n_x, 1) * h)
+        fy = -(north - south) / (np.maximum(n_y, 1) * h)
+        fx = np.where(self.reachable, fx, 0.0)
+        fy = np.where(self.reachable, fy, 0.0)
+        return fx, fy
+
+    def descend_cells(self, start: tuple[float, float]) -> NDArray[np.int64]:
+        """Cells (k, 2) of (i, j) visited by steepest descent from ``start`` to the goal cell."""
+        grid = self.grid
+        try:
+            si, sj = grid.world_to_cell(*start)
+        except PlannerError as exc:
+            raise NoPathError(f"start {tuple(start)} is outside the grid: {exc}") from exc
+        if grid.occupied[sj, si]:
+            raise NoPathError(
+                f"start ({start[0]:.3f}, {start[1]:.3f}) m lies in an occupied cell ({si}, {sj}); "
+                "move the start into free space (obstacles are inflated by the safety range)"
+            )
+        if not self.reachable[sj, si]:
+            raise NoPathError(
+                f"start ({start[0]:.3f}, {start[1]:.3f}) m is not connected to the goal "
+                f"({self.goal[0]:.3f}, {self.goal[1]:.3f}) m through free cells; "
+                "there is no path (check obstacles and inflation)"
+            )
+        blocked = np.pad(~self.reachable, 1, constant_values=True)
+        pot = np.pad(self.potential, 1, constant_values=np.inf)
+        goal = np.pad(self.goal_mask, 1)
+        cells, ok = K.descend_cells(pot, blocked, si + 1, sj + 1, goal, pot.size)
+        if not ok:
+            ci, cj = cells[-1] - 1
+            raise DescentError(
+                f"steepest descent from ({start[0]:.3f}, {start[1]:.3f}) m stalled at cell "
+                f"({ci}, {cj}): no strictly lower neighbour in the '{self.method}' field "
+                "(flat potential from lost precision); use method='log-newton' or 'direct'"
+            )
+        return cells - 1
+
+    def descend(self, start: tuple[float, float], smooth: bool = True) -> NDArray[np.float64]:
+        """World path (k, 2) [m] from ``start`` to the goal by steepest descent.
+
+        The 8-neighbour descent visits strictly decreasing cells (no corner cutting). With
+        ``smooth`` a moving average is applied where the smoothed points stay in free cells.
+        """
+        cells = self.descend_cells(start)
+        x, y = self.grid.cell_to_world(cells[:, 0], cells[:, 1])
+        pts = np.column_stack([np.atleast_1d(x), np.atleast_1d(y)])
+        pts[0] = start
+        pts = np.vstack([pts, np.asarray(self.goal, dtype=float)[None, :]])
+        if smooth and len(pts) > 4:
+            pts = _smooth_in_free(pts, self.grid, self.reachable)
+        return pts
+
+    def success_share(self) -> float:
+        """Share of the reachable free cells from which descent reaches the goal (0..1)."""
+        return float(descent_success(self).mean()) if self.reachable.any() else 1.0
+
+
+def _smooth_in_free(
+    pts: NDArray[np.float64], grid: OccupancyGrid, free: NDArray[np.bool_], half: int = 3
+) -> NDArray[np.float64]:
+    """Moving average over 2*half+1 points; a point keeps its old place if the new one is blocked."""
+    k = len(pts)
+    c = np.cumsum(np.vstack([np.zeros((1, 2)), pts]), axis=0)
+    lo = np.clip(np.arange(k) - half, 0, k)
+    hi = np.clip(np.arange(k) + half + 1, 0, k)
+    avg = (c[hi] - c[lo]) / (hi - lo)[:, None]
+    i = np.floor((avg[:, 0] - grid.origin[0]) / grid.resolution).astype(int)
+    j = np.floor((avg[:, 1] - grid.origin[1]) / grid.resolution).astype(int)
+    ny, nx = grid.shape
+    inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+    ok = np.zeros(k, dtype=bool)
+    ok[inside] = free[j[inside], i[inside]]
+    out = np.where(ok[:, None], avg, pts)
+    out[0] = pts[0]
+    out[-1] = pts[-1]
+    return out
+
+
+def descent_success(field: Field) -> NDArray[np.bool_]:
+    """Per reachable cell: does 8-neighbour steepest descent from it reach the goal? (ny, nx)."""
+    blocked = np.pad(~field.reachable, 1, constant_values=True)
+    pot = np.pad(field.potential, 1, constant_values=np.inf)
+    ok = K.descent_success_all(pot, blocked, np.pad(field.goal_mask, 1))
+    return ok[1:-1, 1:-1] & field.reachable
+
+
+def _goal_cells(grid: OccupancyGrid, goal: tuple[float, float], radius: float) -> NDArray:
+    ny, nx = grid.shape
+    gx, gy = grid.cell_to_world(np.arange(nx)[None, :], np.arange(ny)[:, None])
+    return (gx - goal[0]) ** 2 + (gy - goal[1]) ** 2 <= radius**2
+
+
+def solve_field(
+    grid: OccupancyGrid,
+    goal: tuple[float, float],
+    method: str | None = None,
+    tol: float | None = None,
+    *,
+    max_iter: int | None = None,
+    goal_radius: float = 0.0,  # [m]
+) -> Field:
+    """Solve the discrete Laplace equation (5-point) with the goal at the minimum.
+
+    ``method`` is one of ``METHODS`` (None: ``DEFAULT_METHOD``); ``tol`` is its stopping tolerance
+    (largest change in a sweep / step; None: the method's default); ``goal_radius`` [m] makes every
+    cell centre within that distance of ``goal`` a goal cell (0: only the goal's cell).
+    Raises NoPathError if the goal is occupied, PlannerError for bad arguments.
+    """
+    if not isinstance(grid, OccupancyGrid):
+        raise PlannerError(f"grid must be an OccupancyGrid, got {type(grid).__name__}")
+    name = DEFAULT_METHOD if method is None else method
+    if name not in METHODS:
+        raise PlannerError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    try:
+        gx, gy = (float(v) for v in goal)
+    except (TypeError, ValueError) as exc:
+        raise PlannerError(f"goal must be a world (x, y) pair [m], got {goal!r}") from exc
+    if not (math.isfinite(gx) and math.isfinite(gy)):
+        raise PlannerError(f"goal must be finite, got {goal!r}")
+    tol_v = _DEFAULT_TOL[name] if tol is None else float(tol)
+    if not math.isfinite(tol_v) or tol_v < 0.0:
+        raise PlannerError(f"tol must be a finite number >= 0, got {tol!r}")
+    if name in ("gauss-seidel", "log-gauss-seidel") and tol_v <= 0.0:
+        raise PlannerError(f"method {name!r} needs tol > 0 (largest change per sweep), got {tol!r}")
+    iters = _DEFAULT_MAX_ITER[name] if max_iter is None else int(max_iter)
+    if iters < 1:
+        raise PlannerError(f"max_iter must be >= 1, got {max_iter!r}")
+    if not math.isfinite(goal_radius) or goal_radius < 0.0:
+        raise PlannerError(f"goal_radius must be >= 0 [m], got {goal_radius!r}")
+    try:
+        gi, gj = grid.world_to_cell(gx, gy)
+    except PlannerError as exc:
+        raise NoPathError(f"goal is outside the grid: {exc}") from exc
+    if grid.occupied[gj, gi]:
+        raise NoPathError(
+            f"goal ({gx:.3f}, {gy:.3f}) m lies in an occupied cell ({gi}, {gj}); "
+            "choose a goal in free space (obstacles are inflated by the safety range)"
+        )
+    t0 = time.perf_counter()
+    free = ~grid.occupied
+    goal_mask = _goal_cells(grid, (gx, gy), goal_radius) & free
+    goal_mask[gj, gi] = True
+    labels, _ = ndimage.label(free)
+    reachable = labels == labels[gj, gi]
+    goal_mask &= reachable
+    unknown = reachable & ~goal_mask
+    problem = S.Problem(unknown=np.pad(unknown, 1), goal=np.pad(goal_mask, 1), gi=gi + 1, gj=gj + 1)
+    solver: Callable[[], S.Solution] = {
+        "gauss-seidel": lambda: S.solve_gauss_seidel(problem, tol_v, iters),
+        "sor": lambda: S.solve_sor(problem, tol_v, iters),
+        "direct": lambda: S.solve_direct(problem),
+        "multigrid": lambda: S.solve_multigrid(problem, tol_v, iters),
+        "log-newton": lambda: S.solve_log_newton(problem, tol_v, iters),
+        "log-gauss-seidel": lambda: S.solve_log_gauss_seidel(problem, tol_v, iters),
+    }[name]
+    sol = solver()
+    pot = _to_potential(sol, reachable)
+    seconds = time.perf_counter() - t0
+    pot.setflags(write=False)
+    reachable.setflags(write=False)
+    goal_mask.setflags(write=False)
+    return Field(
+        grid=grid,
+        goal=(gx, gy),
+        goal_cell=(gi, gj),
+        potential=pot,
+        transform=TRANSFORMS[sol.variable],
+        method=name,
+        iterations=sol.iterations,
+        seconds=seconds,
+        converged=sol.converged,
+        reachable=reachable,
+        goal_mask=goal_mask,
+    )
+
+
+def _to_potential(sol: S.Solution, reachable: NDArray[np.bool_]) -> NDArray[np.float64]:
+    vals = sol.values[1:-1, 1:-1]
+    if sol.variable == "U":
+        return np.where(reachable, vals, 1.0)
+    if sol.variable == "V":
+        return np.where(reachable, -vals, 0.0)
+    w = np.where(reachable, vals, np.nan)
+    top = float(np.nanmax(w)) if reachable.any() else 0.0
+    return np.where(reachable & np.isfinite(w), w, top + 1.0)
