@@ -1,4 +1,4 @@
-"""Kinematic bicycle model of the ego car (rear-axle reference point), its footprint and front point.
+"""Kinematic bicycle model of the ego car (rear-axle reference), its footprint and front point.
 
 Integration per controller period ``dt`` (zero-order hold on the command):
 

@@ -1,0 +1,218 @@
+"""Neural-network tracker: features of the car relative to the orientation marks, a small MLP.
+
+The MLP (trained in :mod:`control.train` with torch, by back-propagation) maps :data:`FEATURE_NAMES`
+to the normalised turning angle ``steer / max_steer`` and acceleration ``accel / accel_scale``.
+At run time it is evaluated in numpy from the loaded weights (a few microseconds), and the
+mark index and terminal logic (brake at the last mark, ``done`` once standing) are those of
+:class:`control.pursuit.MarkTracker`.
+
+Weights ship as ``control/data/tracker.pt`` (a torch ``state_dict``) next to ``tracker.json``
+(architecture, the configs that produced them and the held-out metrics).
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from control.errors import ControlError
+from control.pursuit import (
+    CURVATURE_OFFSETS,
+    LOOKAHEAD_OFFSETS,
+    MarkTracker,
+    PathBatch,
+    TrackerConfig,
+    TrackState,
+    to_car_frame,
+)
+from control.types import VehicleParams
+
+__all__ = ["FEATURE_NAMES", "NNTracker", "features"]
+
+FloatArray = NDArray[np.float64]
+
+LOOK_SCALE = 6.0  # [m] lookahead coordinates are divided by this
+DIST_CAP = 12.0  # [m] distance to the last mark is capped at this
+
+FEATURE_NAMES: tuple[str, ...] = (
+    "cross_track/2",
+    "sin_heading_err",
+    "cos_heading_err",
+    "v/max_speed",
+    "steer/max_steer",
+    "d_left/12",
+    "sqrt(d_left/12)",
+    *(f"look{o:g}_{ax}" for o in LOOKAHEAD_OFFSETS for ax in ("x", "y")),
+    *(f"curv{o:g}*r_min" for o in CURVATURE_OFFSETS),
+)
+
+
+def features(
+    paths: PathBatch,
+    ts: TrackState,
+    x: FloatArray,
+    y: FloatArray,
+    psi: FloatArray,
+    v: FloatArray,
+    steer: FloatArray,
+    params: VehicleParams,
+) -> FloatArray:
+    """Feature matrix ``(N, len(FEATURE_NAMES))`` for the batch of cars and paths."""
+    n = len(x)
+    out = np.empty((n, len(FEATURE_NAMES)))
+    out[:, 0] = np.clip(ts.cross, -4.0, 4.0) / 2.0
+    out[:, 1] = np.sin(ts.heading_err)
+    out[:, 2] = np.cos(ts.heading_err)
+    out[:, 3] = v / params.max_speed
+    out[:, 4] = steer / params.max_steer
+    d = np.clip(ts.d_left, -2.0, DIST_CAP) / DIST_CAP
+    out[:, 5] = d
+    out[:, 6] = np.sqrt(np.maximum(d, 0.0))
+    look = ts.s[:, None] + np.array(LOOKAHEAD_OFFSETS)[None, :]
+    lx, ly = to_car_frame(*paths.points_at(look), x, y, psi)
+    k = len(LOOKAHEAD_OFFSETS)
+    out[:, 7 : 7 + 2 * k : 2] = lx / LOOK_SCALE
+    out[:, 8 : 8 + 2 * k : 2] = ly / LOOK_SCALE
+    curv = paths.curvature_at(ts.s[:, None] + np.array(CURVATURE_OFFSETS)[None, :])
+    out[:, 7 + 2 * k :] = np.clip(curv * params.min_turning_radius, -3.0, 3.0)
+    return out
+
+
+def mlp_forward(layers: list[tuple[FloatArray, FloatArray]], feats: FloatArray) -> FloatArray:
+    """tanh MLP in numpy; the last layer is linear. ``layers`` are ``(W (out, in), b (out,))``."""
+    h = feats
+    for i, (w, b) in enumerate(layers):
+        h = h @ w.T + b
+        if i < len(layers) - 1:
+            h = np.tanh(h)
+    return h
+
+
+def _layers_from_state_dict(state: dict[str, Any]) -> list[tuple[FloatArray, FloatArray]]:
+    """``net.{i}.weight`` / ``net.{i}.bias`` pairs (an ``nn.Sequential`` named ``net``) in order."""
+    idx = sorted(
+        {int(k.split(".")[1]) for k in state if k.startswith("net.") and k.endswith(".weight")}
+    )
+    if not idx:
+        raise ControlError("weights file has no 'net.<i>.weight' tensors; is it a tracker.pt?")
+    layers = []
+    for i in idx:
+        try:
+            w = np.asarray(state[f"net.{i}.weight"].detach().cpu().numpy(), dtype=np.float64)
+            b = np.asarray(state[f"net.{i}.bias"].detach().cpu().numpy(), dtype=np.float64)
+        except (KeyError, AttributeError) as exc:
+            raise ControlError(f"weights file lacks a proper tensor for layer {i}: {exc}") from exc
+        layers.append((w, b))
+    for (w0, _), (w1, _) in zip(layers, layers[1:], strict=False):
+        if w1.shape[1] != w0.shape[0]:
+            raise ControlError("weights file has layers of mismatching sizes; retrain the tracker")
+    if layers[0][0].shape[1] != len(FEATURE_NAMES) or layers[-1][0].shape[0] != 2:
+        raise ControlError(
+            f"weights expect {layers[0][0].shape[1]} inputs / {layers[-1][0].shape[0]} outputs, "
+            f"this code uses {len(FEATURE_NAMES)} / 2; retrain with `parkcosim train-nn`"
+        )
+    return layers
+
+
+def _load_bytes(pt: bytes, meta_text: str, source: str) -> tuple[list, dict[str, Any]]:
+    try:
+        meta = json.loads(meta_text)
+    except json.JSONDecodeError as exc:
+        raise ControlError(f"tracker config {source} is not valid JSON ({exc}); retrain") from exc
+    import torch  # imported lazily: only loading needs it
+
+    try:
+        state = torch.load(io.BytesIO(pt), map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises several types for corrupt files
+        raise ControlError(
+            f"cannot read tracker weights {source} ({type(exc).__name__}: {exc}); the file is "
+            "corrupt or not a torch state_dict - retrain with `parkcosim train-nn --out FILE`"
+        ) from exc
+    if not isinstance(state, dict):
+        raise ControlError(f"tracker weights {source} do not hold a state_dict; retrain")
+    return _layers_from_state_dict(state), meta
+
+
+class NNTracker(MarkTracker):
+    """Mark-following MLP with the interface of :class:`control.pursuit.PurePursuit`."""
+
+    def __init__(
+        self,
+        layers: list[tuple[FloatArray, FloatArray]],
+        config: TrackerConfig | None = None,
+        params: VehicleParams | None = None,
+        meta: dict[str, Any] | None = None,
+    ) -> None:
+        """Build from numpy layers ``[(W, b), ...]`` (see :func:`mlp_forward`)."""
+        super().__init__(config, params)
+        self.layers = [(np.asarray(w, float), np.asarray(b, float)) for w, b in layers]
+        self.meta = meta or {}
+
+    @classmethod
+    def load(cls, weights: Path | str, params: VehicleParams | None = None) -> NNTracker:
+        """Load ``weights`` (``.pt``) and the ``.json`` next to it (same stem)."""
+        pt_path = Path(weights)
+        json_path = pt_path.with_suffix(".json")
+        for p in (pt_path, json_path):
+            if not p.is_file():
+                raise ControlError(
+                    f"tracker file {p} not found; train one with `parkcosim train-nn --out "
+                    f"{pt_path}` (it writes both the .pt and the .json)"
+                )
+        layers, meta = _load_bytes(pt_path.read_bytes(), json_path.read_text(), str(pt_path))
+        return cls._from_meta(layers, meta, params)
+
+    @classmethod
+    def load_default(cls, params: VehicleParams | None = None) -> NNTracker:
+        """Load the weights shipped in the package (``control/data/tracker.pt``), offline."""
+        base = importlib.resources.files("control").joinpath("data")
+        pt, js = base.joinpath("tracker.pt"), base.joinpath("tracker.json")
+        if not (pt.is_file() and js.is_file()):
+            raise ControlError(
+                "the shipped tracker weights control/data/tracker.pt/.json are missing from the "
+                "installation; reinstall parkcosim or run `parkcosim train-nn`"
+            )
+        layers, meta = _load_bytes(pt.read_bytes(), js.read_text(), "control/data/tracker.pt")
+        return cls._from_meta(layers, meta, params)
+
+    @classmethod
+    def _from_meta(
+        cls, layers: list, meta: dict[str, Any], params: VehicleParams | None
+    ) -> NNTracker:
+        try:
+            cfg = TrackerConfig.from_dict(meta["tracker_config"])
+        except (KeyError, TypeError) as exc:
+            raise ControlError(
+                "tracker JSON lacks a valid 'tracker_config' object; retrain the tracker"
+            ) from exc
+        if meta.get("features") is not None and tuple(meta["features"]) != FEATURE_NAMES:
+            raise ControlError(
+                "tracker weights were trained on other features than this code computes; retrain"
+            )
+        return cls(layers, cfg, params, meta)
+
+    def predict(self, feats: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Batch inference: ``(steer [rad], accel [m/s^2])`` clipped to the vehicle limits."""
+        out = mlp_forward(self.layers, feats)
+        p = self.params
+        steer = np.clip(out[:, 0] * p.max_steer, -p.max_steer, p.max_steer)
+        accel = np.clip(out[:, 1] * self.config.accel_scale, -p.max_decel, p.max_accel)
+        return steer, accel
+
+    def _policy(
+        self, paths: PathBatch, ts: TrackState, x: FloatArray, y: FloatArray, psi: FloatArray,
+        v: FloatArray, steer: FloatArray,
+    ) -> tuple[float, float]:  # fmt: skip
+        f = features(paths, ts, x, y, psi, v, steer, self.params)
+        st, ac = self.predict(f)
+        out_steer, out_accel = float(st[0]), float(ac[0])
+        if not (math.isfinite(out_steer) and math.isfinite(out_accel)):
+            raise ControlError("NN tracker produced a non-finite command; the weights are broken")
+        return out_steer, out_accel
