@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -97,7 +99,7 @@ def test_empty_and_single_point_path() -> None:
     ],
 )
 def test_validation(kwargs: dict, match: str) -> None:
-    args = {
+    args: dict[str, Any] = {
         "path_ahead": PATH,
         "ego_state": EGO,
         "params": PARAMS,
