@@ -238,3 +238,40 @@ def test_dask_local_cluster(fakes: ModuleType, tmp_path: Path) -> None:
     pids = {line.split()[2] for line in (tmp_path / "runs.log").read_text().splitlines()}
     assert str(os.getpid()) not in pids  # the runs ran in the Dask worker processes
     assert len(pd.read_parquet(out / "metrics.parquet")) == 4
+
+
+def test_cli_batch_analyze_on_finished_runs(
+    fakes: ModuleType, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from cosim.cli import main
+
+    out = tmp_path / "batch"
+    specs = make_specs(parse_scenarios("random:1-2"), ["paper", "smooth"])
+    run_batch(specs, out, workers=2, run_fn=fakes.fake_run_to_dir, progress=False)
+    n = len(events(tmp_path))
+    # every run is finished: the CLI redoes nothing and prints the per-policy summary
+    rc = main(["batch", "--scenarios", "random:1-2", "--out", str(out), "--quiet"])
+    text = capsys.readouterr().out
+    assert rc == 0 and len(events(tmp_path)) == n
+    assert "4 runs: 4 already done" in text and "success_rate" in text
+    csv = tmp_path / "m.csv"
+    assert main(["analyze", str(out), "--csv", str(csv)]) == 0
+    text = capsys.readouterr().out
+    assert "random-1__paper__s0" in text and "steer_reversals_per_s" in text
+    assert len(pd.read_csv(csv)) == 4
+    assert main(["analyze", str(tmp_path / "nothing")]) == 2
+    assert "not a finished run folder" in capsys.readouterr().err
+    assert main(["batch", "--scenarios", "e1", "--policy", "fast", "--out", str(out)]) == 2
+
+
+def test_compare_table_ratios() -> None:
+    from cosim.cli_batch import compare_table
+
+    table = compare_table(
+        {"outcome": "reached_goal", "switches": 4, "jerk_rms_mps3": 2.0, "time_to_goal_s": 0.0},
+        {"outcome": "collision", "switches": 2, "jerk_rms_mps3": 3.0, "time_to_goal_s": 5.0},
+    )
+    assert table.loc["switches", "smooth/paper"] == pytest.approx(0.5)
+    assert table.loc["jerk_rms_mps3", "smooth/paper"] == pytest.approx(1.5)
+    assert pd.isna(table.loc["time_to_goal_s", "smooth/paper"])  # paper is 0
+    assert table.loc["outcome", "smooth"] == "collision"

@@ -1,0 +1,194 @@
+"""``parkcosim analyze``, ``compare`` and ``batch``: metrics of runs, two policies side by side,
+and resumable batch runs. :func:`register` adds them to the ``parkcosim`` parser."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import signal
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from cosim.errors import CosimError
+
+#: metrics shown by ``compare`` (the chattering ones first)
+COMPARE_METRICS: tuple[str, ...] = (
+    "switches",
+    "mode_changes",
+    "spurious_switches",
+    "fc_fraction",
+    "dwell_min_NN_s",
+    "dwell_min_FC_s",
+    "dwell_min_blend_s",
+    "steer_tv_rad",
+    "accel_tv_mps2",
+    "steer_max_jump_rad",
+    "accel_max_jump_mps2",
+    "steer_switch_jump_rad",
+    "accel_switch_jump_mps2",
+    "jerk_rms_mps3",
+    "steer_reversals_per_s",
+    "time_to_goal_s",
+    "driven_length_m",
+    "min_clearance_m",
+)
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.4g}"
+    return str(value)
+
+
+def _print_frame(frame: pd.DataFrame) -> None:
+    with pd.option_context("display.max_columns", None, "display.width", 200):
+        print(frame.to_string(float_format=lambda v: f"{v:.4g}"))
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from cosim.analysis import expand_run_dirs, metrics_frame
+
+    dirs = expand_run_dirs(Path(p) for p in args.run_dirs)
+    if not dirs:
+        raise CosimError(f"no run folder found in {args.run_dirs}; give run or batch folders")
+    frame = metrics_frame(dirs)
+    # few runs: one column per run reads better than a very wide row
+    _print_frame(frame.set_index("run_id").T if len(frame) <= 6 else frame)
+    if args.csv:
+        frame.to_csv(args.csv, index=False)
+        print(f"metrics of {len(frame)} runs → {args.csv}")
+    return 0
+
+
+def compare_table(paper: dict[str, Any], smooth: dict[str, Any]) -> pd.DataFrame:
+    """Each metric for both policies and the ratio smooth / paper (NaN where paper is 0)."""
+    rows = []
+    for name in ("outcome", *COMPARE_METRICS):
+        a, b = paper.get(name), smooth.get(name)
+        ratio = math.nan
+        if isinstance(a, int | float) and isinstance(b, int | float) and not isinstance(a, bool):
+            if a != 0 and not (math.isnan(float(a)) or math.isnan(float(b))):
+                ratio = float(b) / float(a)
+        rows.append({"metric": name, "paper": _fmt(a), "smooth": _fmt(b), "smooth/paper": ratio})
+    return pd.DataFrame(rows).set_index("metric")
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from cosim.analysis import run_dir_metrics
+    from cosim.batch import make_specs, run_batch
+
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="parkcosim-compare-"))
+    try:
+        specs = make_specs([args.scenario], ["paper", "smooth"], seed=args.seed)
+        report = run_batch(specs, out, workers=args.workers, progress=not args.quiet)
+        if report.failures:
+            raise CosimError("a run failed: " + "; ".join(report.failures))
+        paper, smooth = (run_dir_metrics(out / "runs" / s.run_id) for s in specs)
+        print(f"{args.scenario} seed {args.seed}: paper vs smooth")
+        _print_frame(compare_table(paper, smooth))
+        if args.out:
+            print(f"runs → {out / 'runs'}")
+    finally:
+        if not args.out:
+            shutil.rmtree(out, ignore_errors=True)
+    return 0
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM ends the batch like Ctrl-C (finished runs are kept; restart to continue)."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _batch(args: argparse.Namespace) -> int:
+    from cosim.analysis import policy_summary
+    from cosim.batch import make_specs, parse_policies, parse_scenarios, read_metrics, run_batch
+
+    specs = make_specs(parse_scenarios(args.scenarios), parse_policies(args.policy), args.seed)
+    with _sigterm_as_interrupt():
+        report = run_batch(
+            specs,
+            Path(args.out),
+            workers=args.workers,
+            executor=args.executor,
+            figures=args.figures,
+            retry_failed=args.retry_failed,
+            runs_per_process=args.runs_per_process,
+            progress=not args.quiet,
+        )
+    frame = read_metrics(Path(args.out))
+    wanted = {s.run_id for s in specs}
+    frame = frame[frame["run_id"].isin(wanted)]
+    print(
+        f"{report.total} runs: {report.already_done} already done, {report.already_failed} "
+        f"failed before, {report.finished} finished and {report.failed} failed now"
+    )
+    if report.finished + report.failed:
+        print(
+            f"throughput: {report.runs_per_min:.2f} runs/min with {report.workers} worker(s) "
+            f"({report.executor}), {report.wall_s:.1f} s wall"
+        )
+    for line in report.failures:
+        print(f"failed: {line}", file=sys.stderr)
+    if len(frame):
+        _print_frame(policy_summary(frame).T)
+    print(f"metrics → {Path(args.out) / 'metrics.parquet'}")
+    return 1 if report.failed else 0
+
+
+def register(subparsers: Any) -> None:
+    """Add ``analyze``, ``compare`` and ``batch`` to the ``parkcosim`` subparsers."""
+    p = subparsers.add_parser("analyze", help="switching and chattering metrics of run folders")
+    p.add_argument("run_dirs", nargs="+", help="run folders, or batch folders (their runs/)")
+    p.add_argument("--csv", default=None, help="also write the metrics table to this CSV file")
+    p.set_defaults(func=_analyze)
+
+    p = subparsers.add_parser("compare", help="run the paper and smooth policies side by side")
+    p.add_argument("scenario", help="e1, e2, random:SEED or a scenario .toml file")
+    p.add_argument("--seed", type=int, default=0, help="run seed (SUMO, sonar noise)")
+    p.add_argument("--out", default=None, help="batch folder to keep the runs (default: temp)")
+    p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_compare)
+
+    p = subparsers.add_parser("batch", help="many runs, resumable, one SUMO process per run")
+    p.add_argument(
+        "--scenarios", required=True, help="comma list: e1,e2,random:0-199,random:7,lot.toml"
+    )
+    p.add_argument("--policy", default="paper,smooth", help="comma list of policies")
+    p.add_argument("--seed", type=int, default=0, help="run seed of every run")
+    p.add_argument("--out", required=True, help="batch folder (runs/, failed/, metrics.parquet)")
+    p.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help="processes (default: CPUs)"
+    )
+    p.add_argument("--executor", default="local", help="'local' or 'dask://HOST:PORT'")
+    p.add_argument(
+        "--runs-per-process",
+        type=int,
+        default=1,
+        help="runs a local worker process serves before it is replaced (default 1: fresh each)",
+    )
+    p.add_argument("--figures", action="store_true", help="also draw each run's figures")
+    p.add_argument("--retry-failed", action="store_true", help="run recorded failures again")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_batch)
