@@ -325,8 +325,8 @@ def _dask_results(
             if fut.status == "finished":
                 yield fut.result()
             else:
-                exc = fut.exception()
-                yield _crash_record(spec, f"the Dask task failed: {type(exc).__name__}: {exc}")
+                err = fut.exception()
+                yield _crash_record(spec, f"the Dask task failed: {type(err).__name__}: {err}")
     finally:
         client.close()
 
