@@ -1,0 +1,307 @@
+"""Write the SUMO files of a scenario with the real netconvert and read the geometry back."""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from sumo_net.errors import NetBuildError, ScenarioError
+from sumo_net.geometry import LotGeometry
+from sumo_net.lot import EGO_LENGTH, EGO_WIDTH, LOT_SPEED, Bay, LotSpec
+from sumo_net.scenario import Scenario
+
+WARMUP = 2.0  # [s] SUMO time at which the ego starts (scenario t = 0); parked cars are parked
+PARKED_DURATION = 1.0e7  # [s] parked cars stay longer than any run
+JUNCTION_RADIUS = 1.0  # [m] netconvert corner radius (small: square car-park corners)
+NETCONVERT_TIMEOUT = 60.0  # [s]
+
+
+@dataclass(frozen=True, eq=False)
+class BuiltScenario:
+    """The SUMO files of one scenario and its geometry."""
+
+    scenario: Scenario
+    net_file: Path
+    additional_file: Path
+    route_file: Path
+    sumocfg_file: Path
+    geometry: LotGeometry
+    warmup: float = WARMUP  # [s] SUMO time of scenario t = 0; route departures are shifted by it
+
+
+def find_binary(name: str) -> str:
+    """Path of a SUMO binary: PATH first, then ``sumo.SUMO_HOME/bin`` (NetBuildError if none)."""
+    found = shutil.which(name)
+    if found:
+        return found
+    homes = [os.environ.get("SUMO_HOME", "")]
+    try:
+        import sumo  # the eclipse-sumo wheel
+
+        homes.append(str(sumo.SUMO_HOME))
+    except ImportError:
+        pass
+    for home in homes:
+        if home:
+            cand = Path(home) / "bin" / name
+            if cand.is_file():
+                return str(cand)
+    raise NetBuildError(
+        f"cannot find the SUMO binary {name!r} on PATH or under SUMO_HOME/bin; "
+        "install it with `pip install eclipse-sumo` (or set SUMO_HOME)"
+    )
+
+
+def _a(v: float) -> str:
+    return f"{v:.6f}".rstrip("0").rstrip(".") if math.isfinite(v) else str(v)
+
+
+def _write_plain(spec: LotSpec, out: Path) -> tuple[Path, Path, Path]:
+    lay = spec.layout
+    nod, edg, typ = out / "lot.nod.xml", out / "lot.edg.xml", out / "lot.typ.xml"
+    lines = ["<nodes>"]
+    for nid, (x, y) in lay.nodes.items():
+        lines.append(f'    <node id="{nid}" x="{_a(x)}" y="{_a(y)}" type="priority"/>')
+    nod.write_text("\n".join([*lines, "</nodes>", ""]))
+    w = spec.aisle_width
+    typ.write_text(
+        "<types>\n"
+        f'    <type id="aisle" numLanes="1" speed="{_a(LOT_SPEED)}" width="{_a(w / 2)}" '
+        'priority="1" allow="passenger"/>\n'
+        f'    <type id="road" numLanes="1" speed="{_a(LOT_SPEED)}" width="{_a(w)}" '
+        'priority="1" allow="passenger"/>\n'
+        "</types>\n"
+    )
+    lines = ["<edges>"]
+    for e in lay.edges:
+        if e.two_way:
+            lines.append(f'    <edge id="{e.id}" from="{e.src}" to="{e.dst}" type="aisle"/>')
+        else:
+            lines.append(
+                f'    <edge id="{e.id}" from="{e.src}" to="{e.dst}" type="road" spreadType="center"/>'
+            )
+    edg.write_text("\n".join([*lines, "</edges>", ""]))
+    return nod, edg, typ
+
+
+def run_netconvert(nod: Path, edg: Path, typ: Path, net: Path) -> None:
+    """Run netconvert; NetBuildError with its stderr if it fails or writes no network."""
+    cmd = [
+        find_binary("netconvert"),
+        "-n", str(nod), "-e", str(edg), "-t", str(typ), "-o", str(net),
+        "--offset.disable-normalization", "true",
+        "--no-turnarounds", "true",
+        "--default.junctions.radius", _a(JUNCTION_RADIUS),
+        "--junctions.corner-detail", "5",
+        "--no-internal-links", "false",
+    ]  # fmt: skip
+    try:
+        proc = subprocess.run(
+            cmd, capture_output=True, text=True, timeout=NETCONVERT_TIMEOUT, check=False
+        )
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise NetBuildError(f"netconvert could not run ({' '.join(cmd)}): {exc}") from exc
+    if proc.returncode != 0 or not net.is_file():
+        raise NetBuildError(
+            f"netconvert failed with exit code {proc.returncode} for {edg}; "
+            f"check the lot parameters. stderr:\n{proc.stderr.strip()}"
+        )
+
+
+def _lane_polygon(shape: np.ndarray, width: float) -> list[np.ndarray]:
+    out = []
+    for p, q in zip(shape[:-1], shape[1:], strict=True):
+        t = q - p
+        n = float(np.linalg.norm(t))
+        if n < 1e-9:
+            continue
+        lat = np.array([-t[1], t[0]]) / n * width / 2
+        out.append(np.array([p - lat, q - lat, q + lat, p + lat]))
+    return out
+
+
+def read_geometry(spec: LotSpec, net_file: Path) -> LotGeometry:
+    """Geometry of the built lot: lanes and junctions from the net file, bays from the layout."""
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file), withInternal=True)
+    lay = spec.layout
+    lanes: dict[str, np.ndarray] = {}
+    polys: list[np.ndarray] = []
+    for edge in net.getEdges(withInternal=True):
+        for lane in edge.getLanes():
+            shape = np.array(lane.getShape(), dtype=float)
+            polys += _lane_polygon(shape, lane.getWidth())
+            if not edge.isSpecial():
+                lanes[edge.getID()] = shape
+    for node in net.getNodes():
+        shape = np.array(node.getShape(), dtype=float)
+        if len(shape) >= 3:
+            polys.append(shape[:, :2])
+    # netconvert rounds or chamfers the outer corner of two-arm junctions; the paved corner of a
+    # car park is square, so add the aisle-width square around every lot node.
+    w = spec.aisle_width
+    for nid, (x, y) in lay.nodes.items():
+        if not nid.startswith("gate"):
+            polys.append(
+                np.array(
+                    [
+                        [x - w / 2, y - w / 2],
+                        [x + w / 2, y - w / 2],
+                        [x + w / 2, y + w / 2],
+                        [x - w / 2, y + w / 2],
+                    ]
+                )
+            )
+    polys += [b.polygon for b in lay.bays]
+    polys += list(lay.aprons)
+    for arr in polys + list(lanes.values()):
+        arr.setflags(write=False)
+    b = lay.boundary
+    xmin, ymin, xmax, ymax = net.getBoundary()
+    bounds = (
+        float(min(b[:, 0].min(), xmin)),
+        float(min(b[:, 1].min(), ymin)),
+        float(max(b[:, 0].max(), xmax)),
+        float(max(b[:, 1].max(), ymax)),
+    )
+    return LotGeometry(
+        bays=lay.bays, drivable=tuple(polys), boundary=b, bounds=bounds, lanes=lanes, lot=spec
+    )
+
+
+def _parking_area(bay: Bay, lane_shape: np.ndarray, lane_len: float, pitch: float) -> str:
+    p, q = lane_shape[0], lane_shape[-1]
+    t = (q - p) / np.linalg.norm(q - p)
+    s = float(np.dot(bay.entry - p, t))
+    half = max(pitch, EGO_LENGTH + 1.0) / 2
+    start = min(max(s - half, 0.0), max(lane_len - 2 * half, 0.0))
+    end = min(start + 2 * half, lane_len)
+    x, y, ang = bay.space
+    return (
+        f'    <parkingArea id="{bay.parking_area}" lane="{bay.lane}" startPos="{_a(start)}" '
+        f'endPos="{_a(end)}" roadsideCapacity="0" friendlyPos="true">\n'
+        f'        <space x="{_a(x)}" y="{_a(y)}" angle="{_a(ang)}" '
+        f'width="{_a(min(pitch, 2 * EGO_WIDTH))}" length="{_a(EGO_LENGTH)}"/>\n'
+        "    </parkingArea>"
+    )
+
+
+def build(scenario: Scenario, out_dir: str | os.PathLike[str]) -> BuiltScenario:
+    """Write net, additional, route and sumocfg files for ``scenario`` into ``out_dir``."""
+    import sumolib
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = scenario.lot
+    nod, edg, typ = _write_plain(spec, out)
+    net_file = out / "lot.net.xml"
+    run_netconvert(nod, edg, typ, net_file)
+    geometry = read_geometry(spec, net_file)
+    start = scenario.ego_start
+    if not geometry.contains(np.array([[start.x, start.y]]))[0]:
+        raise ScenarioError(
+            f"ego.start = ({start.x}, {start.y}) is outside the drivable area of the built lot; "
+            "put it on a road, an aisle or in a bay"
+        )
+    net = sumolib.net.readNet(str(net_file))
+    for car in scenario.traffic:
+        _check_route_in_net(net, car.route, f"traffic {car.id!r} route")
+    for lv in scenario.leaving:
+        _check_route_in_net(net, lv.route, f"leaving {lv.bay!r} route")
+
+    add_file = out / "lot.add.xml"
+    lines = ["<additional>"]
+    for bay in geometry.bays:
+        lane = net.getLane(bay.lane)
+        shape = np.array(lane.getShape(), dtype=float)
+        lines.append(_parking_area(bay, shape, lane.getLength(), spec.pitch))
+    add_file.write_text("\n".join([*lines, "</additional>", ""]))
+
+    route_file = out / "lot.rou.xml"
+    route_file.write_text(_routes(scenario, geometry))
+    cfg = out / "lot.sumocfg"
+    cfg.write_text(
+        "<configuration>\n"
+        "    <input>\n"
+        f'        <net-file value="{net_file.name}"/>\n'
+        f'        <route-files value="{route_file.name}"/>\n'
+        f'        <additional-files value="{add_file.name}"/>\n'
+        "    </input>\n"
+        "    <processing>\n"
+        '        <time-to-teleport value="-1"/>\n'
+        '        <collision.action value="warn"/>\n'
+        "    </processing>\n"
+        "    <report>\n"
+        '        <no-step-log value="true"/>\n'
+        "    </report>\n"
+        "</configuration>\n"
+    )
+    return BuiltScenario(
+        scenario=scenario,
+        net_file=net_file,
+        additional_file=add_file,
+        route_file=route_file,
+        sumocfg_file=cfg,
+        geometry=geometry,
+    )
+
+
+def _check_route_in_net(net: object, route: tuple[str, ...], key: str) -> None:
+    for a, b in zip(route[:-1], route[1:], strict=True):
+        ea = net.getEdge(a)  # type: ignore[attr-defined]
+        if not any(e.getID() == b for e in ea.getOutgoing()):
+            raise NetBuildError(
+                f"{key}: netconvert built no connection {a} -> {b}; the route cannot be driven"
+            )
+
+
+def _routes(scenario: Scenario, geometry: LotGeometry) -> str:
+    veh = (
+        f'length="{_a(EGO_LENGTH)}" width="{_a(EGO_WIDTH)}" minGap="1.0" sigma="0" '
+        f'accel="1.5" decel="3.0" emergencyDecel="6.0" maxSpeed="{_a(3 * LOT_SPEED)}" '
+        'vClass="passenger" guiShape="passenger"'
+    )
+    lines = [
+        "<routes>",
+        f'    <vType id="parked" {veh} color="0.6,0.6,0.6"/>',
+        f'    <vType id="car" {veh} color="0.2,0.4,1.0"/>',
+        f'    <vType id="ego" {veh} color="1.0,0.2,0.2"/>',
+        '    <route id="r_ego" edges="in"/>',
+    ]
+    entries: list[tuple[float, str]] = []
+    for bid in scenario.occupied:
+        bay = geometry.bay(bid)
+        edge = bay.lane.rsplit("_", 1)[0]
+        entries.append(
+            (
+                0.0,
+                f'    <vehicle id="parked_{bid}" type="parked" depart="0" departPos="stop">\n'
+                f'        <route edges="{edge}"/>\n'
+                f'        <stop parkingArea="{bay.parking_area}" duration="{_a(PARKED_DURATION)}"'
+                ' parking="true"/>\n'
+                "    </vehicle>",
+            )
+        )
+    for car in scenario.traffic:
+        t = WARMUP + car.depart
+        entries.append(
+            (
+                t,
+                f'    <vehicle id={quoteattr("car_" + car.id)} type="car" depart="{_a(t)}" '
+                f'departSpeed="desired" departLane="best" '
+                f'speedFactor="{_a(car.speed / LOT_SPEED)}">\n'
+                f'        <route edges="{" ".join(car.route)}"/>\n'
+                "    </vehicle>",
+            )
+        )
+    entries.sort(key=lambda e: e[0])
+    lines += [e[1] for e in entries]
+    return "\n".join([*lines, "</routes>", ""])

@@ -1,0 +1,291 @@
+"""Lot geometry (bays, drivable polygons, boundary), rasterisation and occupancy grids."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy import ndimage
+
+from sumo_net.errors import ScenarioError
+from sumo_net.lot import EGO_LENGTH, EGO_REAR_OVERHANG, EGO_WIDTH, Bay, LotSpec
+
+if TYPE_CHECKING:
+    from planner import OccupancyGrid
+
+
+@dataclass(frozen=True, eq=False)
+class LotGeometry:
+    """Geometry of a built car park, in world coordinates [m]."""
+
+    bays: tuple[Bay, ...]
+    drivable: tuple[np.ndarray, ...]  # polygons (k, 2): lanes, junctions, bays, aprons
+    boundary: np.ndarray  # (k, 2) lot outline, counter-clockwise
+    bounds: tuple[float, float, float, float]  # (xmin, ymin, xmax, ymax)
+    lanes: dict[str, np.ndarray] = field(default_factory=dict)  # edge id -> lane centre line
+    lot: LotSpec | None = None
+
+    @cached_property
+    def _by_id(self) -> dict[str, Bay]:
+        return {b.id: b for b in self.bays}
+
+    def bay(self, bay_id: str) -> Bay:
+        """The bay ``bay_id``; ScenarioError if there is none."""
+        try:
+            return self._by_id[bay_id]
+        except KeyError:
+            raise ScenarioError(
+                f"bay {bay_id!r} does not exist; this lot has {self.bays[0].id}..{self.bays[-1].id}"
+            ) from None
+
+    def boundary_segments(self) -> np.ndarray:
+        """The lot outline as wall segments, shape (m, 2, 2)."""
+        b = self.boundary
+        return np.stack([b, np.roll(b, -1, axis=0)], axis=1)
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Which points (n, 2) lie inside the drivable area."""
+        pts = np.atleast_2d(np.asarray(points, dtype=float))
+        inside = np.zeros(len(pts), dtype=bool)
+        for poly in self.drivable:
+            inside |= points_in_polygon(pts, poly)
+        return inside
+
+
+def points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Crossing-number test (half-open rule), vectorised over ``points`` (n, 2)."""
+    x, y = points[:, 0], points[:, 1]
+    inside = np.zeros(len(points), dtype=bool)
+    px, py = poly[:, 0], poly[:, 1]
+    qx, qy = np.roll(px, -1), np.roll(py, -1)
+    for ax, ay, bx, by in zip(px, py, qx, qy, strict=True):
+        if ay == by:
+            continue
+        cond = (ay > y) != (by > y)
+        xc = ax + (y - ay) * (bx - ax) / (by - ay)
+        inside ^= cond & (x < xc)
+    return inside
+
+
+def _rasterise(mask: np.ndarray, poly: np.ndarray, origin: tuple[float, float], res: float) -> None:
+    """Set ``mask`` cells whose centre lies in ``poly`` (bounding-box window only)."""
+    ny, nx = mask.shape
+    i0 = max(int(math.floor((poly[:, 0].min() - origin[0]) / res)), 0)
+    i1 = min(int(math.ceil((poly[:, 0].max() - origin[0]) / res)) + 1, nx)
+    j0 = max(int(math.floor((poly[:, 1].min() - origin[1]) / res)), 0)
+    j1 = min(int(math.ceil((poly[:, 1].max() - origin[1]) / res)) + 1, ny)
+    if i1 <= i0 or j1 <= j0:
+        return
+    xs = origin[0] + (np.arange(i0, i1) + 0.5) * res
+    ys = origin[1] + (np.arange(j0, j1) + 0.5) * res
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    inside = points_in_polygon(pts, poly).reshape(gy.shape)
+    mask[j0:j1, i0:i1] |= inside
+
+
+def rasterise(
+    polygons: Iterable[np.ndarray], shape: tuple[int, int], origin: tuple[float, float], res: float
+) -> np.ndarray:
+    """Boolean mask (ny, nx) of cells whose centre lies in any of ``polygons``."""
+    mask = np.zeros(shape, dtype=bool)
+    for poly in polygons:
+        _rasterise(mask, np.asarray(poly, dtype=float), origin, res)
+    return mask
+
+
+def _grid_class() -> Any:
+    try:
+        from planner import OccupancyGrid as grid_cls
+    except ImportError:  # planner not written yet: same constructor, see docs/interfaces.md
+        grid_cls = _FallbackGrid
+    return grid_cls
+
+
+@dataclass(frozen=True, eq=False)
+class _FallbackGrid:
+    """Stand-in with the constructor of ``planner.OccupancyGrid`` (used only if it is missing)."""
+
+    occupied: np.ndarray
+    resolution: float
+    origin: tuple[float, float]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.occupied.shape  # type: ignore[return-value]
+
+    def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
+        """(i, j) of the cell containing world point (x, y)."""
+        i = int(math.floor((x - self.origin[0]) / self.resolution))
+        j = int(math.floor((y - self.origin[1]) / self.resolution))
+        return i, j
+
+
+def grid_shape(
+    bounds: Sequence[float], resolution: float
+) -> tuple[tuple[int, int], tuple[float, float]]:
+    """(ny, nx) and origin of a grid at ``resolution`` [m] covering ``bounds``."""
+    xmin, ymin, xmax, ymax = bounds
+    nx = int(math.ceil((xmax - xmin) / resolution - 1e-9))
+    ny = int(math.ceil((ymax - ymin) / resolution - 1e-9))
+    return (ny, nx), (float(xmin), float(ymin))
+
+
+def occupancy_mask(
+    geometry: LotGeometry,
+    resolution: float,
+    obstacles: np.ndarray | None = None,
+    inflation: float = 0.0,
+) -> tuple[np.ndarray, tuple[float, float]]:
+    """The occupied mask (ny, nx) and its origin; see `occupancy_grid`."""
+    if not (isinstance(resolution, int | float) and 0.005 <= resolution <= 5.0):
+        raise ScenarioError(f"resolution = {resolution!r} m; allowed 0.005..5.0 m")
+    if not (isinstance(inflation, int | float) and 0.0 <= inflation <= 10.0):
+        raise ScenarioError(f"inflation = {inflation!r} m; allowed 0..10 m")
+    shape, origin = grid_shape(geometry.bounds, float(resolution))
+    occupied = ~rasterise(geometry.drivable, shape, origin, resolution)
+    if obstacles is not None:
+        obs = np.asarray(obstacles, dtype=float)
+        if obs.ndim != 3 or obs.shape[1:] != (4, 2):
+            raise ScenarioError(f"obstacles has shape {obs.shape}; expected (n, 4, 2) rectangles")
+        occupied |= rasterise(obs, shape, origin, resolution)
+    if inflation > 0.0 and occupied.any():
+        dist = ndimage.distance_transform_edt(~occupied) * resolution
+        occupied |= dist <= inflation
+    return occupied, origin
+
+
+def occupancy_grid(
+    geometry: LotGeometry,
+    resolution: float,
+    obstacles: np.ndarray | None = None,
+    inflation: float = 0.0,
+) -> OccupancyGrid:
+    """Rasterise the lot into a ``planner.OccupancyGrid`` covering ``geometry.bounds``.
+
+    A cell is occupied when its centre lies outside every drivable polygon or inside any
+    obstacle rectangle (n, 4, 2); then every cell within ``inflation`` [m] (centre to centre)
+    of an occupied cell is occupied too.
+    """
+    occupied, origin = occupancy_mask(geometry, resolution, obstacles, inflation)
+    return _grid_class()(occupied=occupied, resolution=float(resolution), origin=origin)
+
+
+def car_rectangle(
+    centre: np.ndarray, heading: float, length: float = EGO_LENGTH, width: float = EGO_WIDTH
+) -> np.ndarray:
+    """Corners (4, 2), counter-clockwise, of a car rectangle centred at ``centre``."""
+    c, s = math.cos(heading), math.sin(heading)
+    f = np.array([c, s]) * length / 2
+    lat = np.array([-s, c]) * width / 2
+    return np.array([centre - f - lat, centre + f - lat, centre + f + lat, centre - f + lat])
+
+
+def parked_footprints(
+    geometry: LotGeometry,
+    bay_ids: Iterable[str],
+    length: float = EGO_LENGTH,
+    width: float = EGO_WIDTH,
+) -> np.ndarray:
+    """Rectangles (n, 4, 2) of cars parked nose-in, as SUMO places them.
+
+    SUMO puts the front-bumper centre at the bay's ``space`` point and extends the body
+    ``length`` backwards along the bay heading.
+    """
+    out = []
+    for bid in bay_ids:
+        bay = geometry.bay(bid)
+        u = bay.direction
+        front = np.array(bay.space[:2])
+        out.append(car_rectangle(front - u * length / 2, bay.heading, length, width))
+    return np.array(out, dtype=float).reshape(-1, 4, 2)
+
+
+def analytic_geometry(spec: LotSpec) -> LotGeometry:
+    """Lot geometry without SUMO: roads as rectangles (junction squares included)."""
+    lay = spec.layout
+    b = lay.boundary
+    bounds = (
+        float(b[:, 0].min()),
+        float(b[:, 1].min()),
+        float(b[:, 0].max()),
+        float(b[:, 1].max()),
+    )
+    return LotGeometry(
+        bays=lay.bays,
+        drivable=(*lay.roads, *(bay.polygon for bay in lay.bays), *lay.aprons),
+        boundary=b,
+        bounds=bounds,
+        lanes=dict(lay.lanes),
+        lot=spec,
+    )
+
+
+def _car_points(poses: np.ndarray, margin: float, step: float = 0.2) -> np.ndarray:
+    """Points (n*k, 2) sampling the rectangles of cars at rear-axle ``poses`` (n, 3)."""
+    half_l, half_w = EGO_LENGTH / 2 + margin, EGO_WIDTH / 2 + margin
+    lx = np.linspace(-half_l, half_l, int(math.ceil(2 * half_l / step)) + 1)
+    ly = np.linspace(-half_w, half_w, int(math.ceil(2 * half_w / step)) + 1)
+    gx, gy = np.meshgrid(lx, ly)
+    local = np.column_stack([gx.ravel(), gy.ravel()])
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    ctr = poses[:, :2] + (EGO_LENGTH / 2 - EGO_REAR_OVERHANG) * np.column_stack([c, s])
+    px = ctr[:, None, 0] + c[:, None] * local[None, :, 0] - s[:, None] * local[None, :, 1]
+    py = ctr[:, None, 1] + s[:, None] * local[None, :, 0] + c[:, None] * local[None, :, 1]
+    return np.column_stack([px.ravel(), py.ravel()])
+
+
+def entry_manoeuvre(
+    geometry: LotGeometry,
+    bay_id: str,
+    obstacles: np.ndarray | None = None,
+    min_radius: float = 4.0,
+    margin: float = 0.1,
+) -> tuple[float, float, float] | None:
+    """A forward, nose-in way into ``bay_id`` for the 4.5 x 1.8 m ego, or None.
+
+    Tries: drive straight along the aisle (either direction), one arc of rear-axle radius
+    R >= ``min_radius`` [m] onto the bay heading, then straight for s0 [m] into the parked pose,
+    with the car rectangle grown by ``margin`` [m] kept inside the drivable area and off the
+    ``obstacles``. Returns ``(approach_heading [rad], R [m], s0 [m])`` of the first clear one.
+    """
+    bay = geometry.bay(bay_id)
+    res = 0.1  # [m]
+    occ, origin = occupancy_mask(geometry, res, obstacles, 0.0)
+    ny, nx = occ.shape
+    goal = bay.parked_pose()
+    h = goal.psi
+    hdir = np.array([math.cos(h), math.sin(h)])
+    for approach in (0.0, math.pi):
+        delta = (h - approach + math.pi) % (2 * math.pi) - math.pi
+        if abs(delta) > math.pi / 2 + 1e-6:
+            continue
+        sig = 1.0 if delta > 0 else -1.0
+        for radius in (min_radius, min_radius + 0.5, min_radius + 1.0, min_radius + 2.0):
+            for s0 in np.arange(0.0, 4.01, 0.5):
+                q = np.array([goal.x, goal.y]) - s0 * hdir
+                ctr = q + sig * radius * np.array([-math.sin(h), math.cos(h)])
+                phis = np.linspace(approach, approach + delta, max(int(abs(delta) / 0.03), 2))
+                arc = ctr - sig * radius * np.column_stack([-np.sin(phis), np.cos(phis)])
+                a_dir = np.array([math.cos(approach), math.sin(approach)])
+                back = arc[0] - np.outer(np.arange(4.0, 0.0, -0.25), a_dir)
+                fwd = q + np.outer(np.arange(0.0, s0 + 1e-9, 0.25), hdir)
+                poses = np.vstack(
+                    [
+                        np.column_stack([back, np.full(len(back), approach)]),
+                        np.column_stack([arc, phis]),
+                        np.column_stack([fwd, np.full(len(fwd), h)]),
+                        [[goal.x, goal.y, h]],
+                    ]
+                )
+                pts = _car_points(poses, margin)
+                i = np.floor((pts[:, 0] - origin[0]) / res).astype(int)
+                j = np.floor((pts[:, 1] - origin[1]) / res).astype(int)
+                ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+                if ok.all() and not occ[j, i].any():
+                    return approach, float(radius), float(s0)
+    return None
