@@ -275,3 +275,10 @@ def test_compare_table_ratios() -> None:
     assert table.loc["jerk_rms_mps3", "smooth/paper"] == pytest.approx(1.5)
     assert pd.isna(table.loc["time_to_goal_s", "smooth/paper"])  # paper is 0
     assert table.loc["outcome", "smooth"] == "collision"
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_killed_real_batch_continues(fakes: ModuleType, tmp_path: Path) -> None:
+    """The same with real SUMO runs (cosim.run_to_dir in fresh spawned processes)."""
+    kill_midway_and_restart(tmp_path, "random:0-1", "None", None, 1, 300.0)
