@@ -85,7 +85,8 @@ def _write_plain(spec: LotSpec, out: Path) -> tuple[Path, Path, Path]:
             lines.append(f'    <edge id="{e.id}" from="{e.src}" to="{e.dst}" type="aisle"/>')
         else:
             lines.append(
-                f'    <edge id="{e.id}" from="{e.src}" to="{e.dst}" type="road" spreadType="center"/>'
+                f'    <edge id="{e.id}" from="{e.src}" to="{e.dst}" type="road" '
+                'spreadType="center"/>'
             )
     edg.write_text("\n".join([*lines, "</edges>", ""]))
     return nod, edg, typ
@@ -97,7 +98,7 @@ def run_netconvert(nod: Path, edg: Path, typ: Path, net: Path) -> None:
         find_binary("netconvert"),
         "-n", str(nod), "-e", str(edg), "-t", str(typ), "-o", str(net),
         "--offset.disable-normalization", "true",
-        "--no-turnarounds", "true",
+        "--no-turnarounds.except-deadend", "true",
         "--default.junctions.radius", _a(JUNCTION_RADIUS),
         "--junctions.corner-detail", "5",
         "--no-internal-links", "false",

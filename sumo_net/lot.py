@@ -319,7 +319,6 @@ def _layout(spec: LotSpec) -> Layout:
             y += depth
     height = y
     west_gate = "west" in (spec.entrance, spec.exit)
-    east_gate = "east" in (spec.entrance, spec.exit)
     x0 = GATE_LENGTH if west_gate else 0.0
     x_w = x0 + w / 2
     x_r0 = x0 + w + ROW_GAP
@@ -394,10 +393,10 @@ def _layout(spec: LotSpec) -> Layout:
         edges += [EdgePlan("in", "gate_in", entry_node, False)]
         edges += [EdgePlan("out", exit_node, "gate_out", False)]
     succ: dict[str, tuple[str, ...]] = {}
-    for e in edges:
-        succ[e.id] = tuple(
-            f.id for f in edges if f.src == e.dst and not (f.dst == e.src and f.src == e.dst)
-        )
+    for e in edges:  # no U-turns, except at a dead end (netconvert builds a turnaround there)
+        nxt = [f for f in edges if f.src == e.dst]
+        forward = tuple(f.id for f in nxt if f.dst != e.src)
+        succ[e.id] = forward if forward else tuple(f.id for f in nxt)
 
     # analytic lanes and roads
     lanes: dict[str, np.ndarray] = {}

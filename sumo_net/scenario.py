@@ -112,7 +112,6 @@ class Scenario:
             )
         _number(self, "timeout", 1.0, 1e5, "timeout", "s")
         self._check_start()
-        lay = lot.layout
         object.__setattr__(self, "traffic", tuple(self.traffic))
         object.__setattr__(self, "leaving", tuple(self.leaving))
         ids: set[str] = set()
@@ -143,7 +142,6 @@ class Scenario:
                     f"joins its aisle, so the route must start with one of {first}"
                 )
             self._check_route(lv.route, f"leaving {lv.bay!r} route")
-        del lay
 
     def _check_start(self) -> None:
         from sumo_net.geometry import analytic_geometry
@@ -167,7 +165,7 @@ class Scenario:
         for a, b in zip(route[:-1], route[1:], strict=True):
             if b not in lay.successors[a]:
                 raise ScenarioError(
-                    f"{key}: edge {b!r} does not follow {a!r} (no U-turns); "
+                    f"{key}: edge {b!r} does not follow {a!r} (U-turns only at dead ends); "
                     f"allowed after {a!r}: {list(lay.successors[a])}"
                 )
 
