@@ -7,8 +7,12 @@ from control.conflict import predict_path_conflict
 from control.errors import ControlError
 from control.fuzzy import FuzzyAvoider
 from control.mamdani import MamdaniEngine
+from control.nn import NNTracker
+from control.pursuit import PurePursuit, TrackerConfig
+from control.sonar import SonarConfig, sonar_scan
 from control.supervisor import Decision, Situation, Supervisor, SupervisorConfig
 from control.types import Command, VehicleParams, VehicleState
+from control.vehicle import footprint, front_point, step_vehicle
 
 __all__ = ["Command", "ControlError", "VehicleParams", "VehicleState"]
 __all__ += [
@@ -19,4 +23,14 @@ __all__ += [
     "Supervisor",
     "SupervisorConfig",
     "predict_path_conflict",
+]
+__all__ += [
+    "NNTracker",
+    "PurePursuit",
+    "SonarConfig",
+    "TrackerConfig",
+    "footprint",
+    "front_point",
+    "sonar_scan",
+    "step_vehicle",
 ]

@@ -30,6 +30,7 @@ from control.pursuit import (
     PathBatch,
     TrackerConfig,
     TrackState,
+    _clip,
     to_car_frame,
 )
 from control.types import VehicleParams
@@ -67,12 +68,12 @@ def features(
     """Feature matrix ``(N, len(FEATURE_NAMES))`` for the batch of cars and paths."""
     n = len(x)
     out = np.empty((n, len(FEATURE_NAMES)))
-    out[:, 0] = np.clip(ts.cross, -4.0, 4.0) / 2.0
+    out[:, 0] = _clip(ts.cross, -4.0, 4.0) / 2.0
     out[:, 1] = np.sin(ts.heading_err)
     out[:, 2] = np.cos(ts.heading_err)
     out[:, 3] = v / params.max_speed
     out[:, 4] = steer / params.max_steer
-    d = np.clip(ts.d_left, -2.0, DIST_CAP) / DIST_CAP
+    d = _clip(ts.d_left, -2.0, DIST_CAP) / DIST_CAP
     out[:, 5] = d
     out[:, 6] = np.sqrt(np.maximum(d, 0.0))
     look = ts.s[:, None] + np.array(LOOKAHEAD_OFFSETS)[None, :]
@@ -81,7 +82,7 @@ def features(
     out[:, 7 : 7 + 2 * k : 2] = lx / LOOK_SCALE
     out[:, 8 : 8 + 2 * k : 2] = ly / LOOK_SCALE
     curv = paths.curvature_at(ts.s[:, None] + np.array(CURVATURE_OFFSETS)[None, :])
-    out[:, 7 + 2 * k :] = np.clip(curv * params.min_turning_radius, -3.0, 3.0)
+    out[:, 7 + 2 * k :] = _clip(curv * params.min_turning_radius, -3.0, 3.0)
     return out
 
 
@@ -202,8 +203,8 @@ class NNTracker(MarkTracker):
         """Batch inference: ``(steer [rad], accel [m/s^2])`` clipped to the vehicle limits."""
         out = mlp_forward(self.layers, feats)
         p = self.params
-        steer = np.clip(out[:, 0] * p.max_steer, -p.max_steer, p.max_steer)
-        accel = np.clip(out[:, 1] * self.config.accel_scale, -p.max_decel, p.max_accel)
+        steer = _clip(out[:, 0] * p.max_steer, -p.max_steer, p.max_steer)
+        accel = _clip(out[:, 1] * self.config.accel_scale, -p.max_decel, p.max_accel)
         return steer, accel
 
     def _policy(

@@ -1,11 +1,13 @@
 """Mark following shared by both trackers, and the pure-pursuit baseline (also the NN's expert).
 
 Orientation marks ``(m, 3)`` (x [m], y [m], heading [rad]) are joined into a polyline for the
-rear-axle centre, extended past the last mark along its heading. Each step the car's rear axle
-is projected onto the polyline near its previous position (a local window, so a path that comes
-back close to itself is not short-cut); that gives the arc-length progress ``s``, the signed
-cross-track error, the heading error, the distance left to the last mark and the index of the
-next mark (a mark counts as passed once the projection is within ``reach_tol`` of it or beyond).
+rear-axle centre, extended past the last mark along its heading and before the first mark
+against its heading (the planner's first mark lies ``spacing`` ahead of the start). Each step
+the car's rear axle is projected onto the polyline near its previous position (a local window,
+so a path that comes back close to itself is not short-cut); that gives the arc-length
+progress ``s``, the signed cross-track error, the heading error, the distance left to the last
+mark and the index of the next mark (a mark counts as passed once the projection is within
+``reach_tol`` of it or beyond).
 
 Everything is batched over ``N`` paths (padded to a common length) so that training can roll out
 many paths at once; the scalar trackers use the same functions with ``N = 1``.
@@ -33,10 +35,16 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 EXTENSION = 30.0  # [m] virtual straight past the last mark, along its heading
+APPROACH = 5.0  # [m] virtual straight before the first mark, along its heading
 WINDOW = 6  # segments searched ahead of the current one when projecting
 LOOKAHEAD_OFFSETS = (1.0, 2.0, 3.0, 4.5, 6.0)  # [m] path points given to the NN, ahead of s
 CURVATURE_OFFSETS = (0.0, 2.0, 4.0)  # [m] curvature samples given to the NN, ahead of s
 SPEED_OFFSETS = (0.0, 1.0, 2.0, 3.0, 4.5, 6.0, 8.0)  # [m] curvature look-ahead of the speed profile
+
+
+def _clip(a: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> FloatArray:
+    """``np.clip`` without its per-call overhead (several microseconds on small arrays)."""
+    return np.minimum(np.maximum(a, lo), hi)
 
 
 def wrap_angle(a: ArrayLike) -> FloatArray:
@@ -108,24 +116,21 @@ class PathBatch:
         n = len(marks_list)
         if n == 0:
             raise ControlError("PathBatch needs at least one path")
-        prepared = []
-        for marks in marks_list:
-            m = check_marks(marks)
-            if len(m) == 1:  # a single mark: approach it along its heading from 2 m behind
-                back = m[0, :2] - 2.0 * np.array([math.cos(m[0, 2]), math.sin(m[0, 2])])
-                m = np.vstack([[back[0], back[1], m[0, 2]], m])
-            prepared.append(m)
-        n_pts = max(len(m) for m in prepared) + 1  # + the extension point
+        prepared = [check_marks(marks) for marks in marks_list]
+        n_pts = max(len(m) for m in prepared) + 2  # + the approach and the extension point
         pts = np.empty((n, n_pts, 2))
         hd = np.empty((n, n_pts))
         n_marks = np.empty(n, dtype=np.int64)
         for i, m in enumerate(prepared):
             k = len(m)
-            end = m[-1, :2] + EXTENSION * np.array([math.cos(m[-1, 2]), math.sin(m[-1, 2])])
-            pts[i, :k] = m[:, :2]
-            pts[i, k:] = end
-            hd[i, :k] = m[:, 2]
-            hd[i, k:] = m[-1, 2]
+            first = np.array([math.cos(m[0, 2]), math.sin(m[0, 2])])
+            last = np.array([math.cos(m[-1, 2]), math.sin(m[-1, 2])])
+            pts[i, 0] = m[0, :2] - APPROACH * first
+            pts[i, 1 : k + 1] = m[:, :2]
+            pts[i, k + 1 :] = m[-1, :2] + EXTENSION * last
+            hd[i, 0] = m[0, 2]
+            hd[i, 1 : k + 1] = m[:, 2]
+            hd[i, k + 1 :] = m[-1, 2]
             n_marks[i] = k
         seg = pts[:, 1:] - pts[:, :-1]  # (N, M, 2)
         seg_len = np.hypot(seg[..., 0], seg[..., 1])
@@ -141,9 +146,13 @@ class PathBatch:
         self.seg_psi = np.arctan2(direc[..., 1], direc[..., 0])
         self.s = np.concatenate([np.zeros((n, 1)), np.cumsum(seg_len, axis=1)], axis=1)
         self.n_marks = n_marks
-        self.total = self.s[np.arange(n), n_marks - 1]  # arc length of the last mark
+        self.total = self.s[np.arange(n), n_marks]  # arc length of the last mark
         self.n_seg = seg_len.shape[1]
         self._rows = np.arange(n)
+        self._window = np.arange(-1, WINDOW + 1)[None, :]
+        self._segdata = np.concatenate(
+            [pts[:, :-1], direc, seg_len[..., None], self.s[:, :-1, None]], axis=2
+        )
 
     # --- geometry --------------------------------------------------------------------------------
     def project(
@@ -153,29 +162,25 @@ class PathBatch:
 
         ``cross_track`` is positive when the point is left of the path [m].
         """
-        cand = np.clip(seg_idx[:, None] + np.arange(-1, WINDOW + 1)[None, :], 0, self.n_seg - 1)
-        rows = self._rows[:, None]
-        a = self.pts[rows, cand]  # (N, C, 2)
-        d = self.seg_dir[rows, cand]
-        ln = self.seg_len[rows, cand]
-        px = x[:, None] - a[..., 0]
-        py = y[:, None] - a[..., 1]
-        t = np.clip(px * d[..., 0] + py * d[..., 1], 0.0, ln)
-        ex = px - t * d[..., 0]
-        ey = py - t * d[..., 1]
-        dist2 = ex * ex + ey * ey
-        j = np.argmin(dist2, axis=1)
+        cand = _clip(seg_idx[:, None] + self._window, 0, self.n_seg - 1)
+        g = self._segdata[self._rows[:, None], cand]  # (N, C, 6): ax, ay, dx, dy, len, s
+        px = x[:, None] - g[..., 0]
+        py = y[:, None] - g[..., 1]
+        t = _clip(px * g[..., 2] + py * g[..., 3], 0.0, g[..., 4])
+        ex = px - t * g[..., 2]
+        ey = py - t * g[..., 3]
+        j = np.argmin(ex * ex + ey * ey, axis=1)
         r = self._rows
+        best = g[r, j]
         seg = cand[r, j]
-        s = self.s[r, seg] + t[r, j]
-        dd = d[r, j]
-        cross = dd[:, 0] * ey[r, j] - dd[:, 1] * ex[r, j]
-        return seg, s, cross, self.seg_psi[r, seg]
+        tj = t[r, j]
+        cross = best[:, 2] * ey[r, j] - best[:, 3] * ex[r, j]
+        return seg, best[:, 5] + tj, cross, self.seg_psi[r, seg]
 
     def _locate(self, q: FloatArray) -> IntArray:
         """Segment index containing arc length ``q`` (N, K) (clipped to the valid range)."""
         cnt = (self.s[:, None, :] <= q[:, :, None]).sum(axis=2) - 1
-        return np.clip(cnt, 0, self.n_seg - 1)
+        return _clip(cnt, 0, self.n_seg - 1)
 
     def points_at(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """World points ``(x, y)`` at arc lengths ``q`` (N, K) (extrapolated along segments)."""
@@ -188,16 +193,17 @@ class PathBatch:
 
     def curvature_at(self, q: FloatArray, half: float = 1.0) -> FloatArray:
         """Signed path curvature [1/m] at ``q`` (N, K), from the tangent change over ``2*half``."""
-        rows = self._rows[:, None]
-        ahead = self.seg_psi[rows, self._locate(q + half)]
-        behind = self.seg_psi[rows, self._locate(q - half)]
-        return wrap_angle(ahead - behind) / (2 * half)
+        k = q.shape[1]
+        psi = self.seg_psi[
+            self._rows[:, None], self._locate(np.concatenate([q + half, q - half], 1))
+        ]
+        return wrap_angle(psi[:, :k] - psi[:, k:]) / (2 * half)
 
     def next_mark(self, s: FloatArray, reach_tol: float) -> IntArray:
         """Index of the next mark not yet passed, at most the last one."""
-        m_idx = np.arange(self.s.shape[1])[None, :]
-        valid = m_idx < self.n_marks[:, None]
-        passed = ((self.s <= (s + reach_tol)[:, None]) & valid).sum(axis=1)
+        s_marks = self.s[:, 1:]  # real mark j is point j + 1
+        valid = np.arange(s_marks.shape[1])[None, :] < self.n_marks[:, None]
+        passed = ((s_marks <= (s + reach_tol)[:, None]) & valid).sum(axis=1)
         return np.minimum(passed, self.n_marks - 1)
 
 
@@ -258,7 +264,7 @@ def limit_for_stop(
     """
     d = np.maximum(d_left, 1e-3)
     need = v * v / (2 * d)  # [m/s^2]
-    z = np.clip((need / cfg.comfort_decel - 0.8) / 0.2, 0.0, 1.0)
+    z = _clip((need / cfg.comfort_decel - 0.8) / 0.2, 0.0, 1.0)
     w = z * z * (3 - 2 * z)
     return a_cruise + w * (np.minimum(a_cruise, -need) - a_cruise)
 
@@ -274,16 +280,16 @@ def expert_command(
     params: VehicleParams,
 ) -> tuple[FloatArray, FloatArray]:
     """Pure pursuit on the rear axle with the speed profile: ``(steer [rad], accel [m/s^2])``."""
-    ld = np.clip(cfg.lookahead_min + cfg.lookahead_gain * v, cfg.lookahead_min, cfg.lookahead_max)
+    ld = _clip(cfg.lookahead_min + cfg.lookahead_gain * v, cfg.lookahead_min, cfg.lookahead_max)
     gx, gy = paths.points_at((ts.s + ld)[:, None])
     lx, ly = to_car_frame(gx, gy, x, y, psi)
     lx, ly = lx[:, 0], ly[:, 0]
     dist2 = np.maximum(lx * lx + ly * ly, 1e-6)
     steer = np.arctan(2.0 * params.wheelbase * ly / dist2)
-    steer = np.clip(steer, -params.max_steer, params.max_steer)
+    steer = _clip(steer, -params.max_steer, params.max_steer)
     v_ref = speed_reference(paths, ts, cfg)
     accel = limit_for_stop(cfg.speed_gain * (v_ref - v), v, ts.d_left, cfg)
-    accel = np.clip(accel, -params.max_decel, params.max_accel)
+    accel = _clip(accel, -params.max_decel, params.max_accel)
     return steer, accel
 
 
@@ -299,6 +305,7 @@ class MarkTracker:
     def reset(self) -> None:
         """Forget the path, the mark index and the done flag (call before a new run)."""
         self._marks_key: FloatArray | None = None
+        self._marks_obj: object = None
         self._paths: PathBatch | None = None
         self._seg = np.zeros(1, dtype=np.int64)
         self._mark = 0
@@ -306,6 +313,9 @@ class MarkTracker:
         self.last_state: TrackState | None = None
 
     def _prepare(self, marks: ArrayLike) -> PathBatch:
+        if marks is self._marks_obj and self._paths is not None:
+            return self._paths  # the same array object as last step: nothing to rebuild
+        self._marks_obj = marks
         arr = np.asarray(marks, dtype=float)
         key = self._marks_key
         if (

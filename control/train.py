@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from control.errors import ControlError
 from control.nn import FEATURE_NAMES, NNTracker, features
 from control.pursuit import (
+    APPROACH,
     MarkTracker,
     PathBatch,
     PurePursuit,
@@ -57,13 +58,14 @@ FloatArray = NDArray[np.float64]
 
 # --- random paths ------------------------------------------------------------------------------
 def random_marks(
-    rng: np.random.Generator, spacing: float = 2.0, sharp_prob: float = 0.15
+    rng: np.random.Generator, spacing: float = 2.0, sharp_prob: float = 0.15, jitter: float = 0.0
 ) -> FloatArray:
     """One random car-park path as orientation marks ``(m, 3)`` every ``spacing`` [m].
 
     0-2 intermediate turns (90 degrees, sometimes 30-90; radius 4-8 m, or with ``sharp_prob`` a
     0.5-2.5 m corner sharper than the car can turn), then a final turn of 90/60/45 degrees of
     radius 4-6 m into a bay and a 1-3 m straight into it; final heading = bay axis.
+    ``jitter`` [m] adds Gaussian noise to the mark positions (a grid path is not smooth).
     """
     pieces: list[tuple[float, float]] = []  # (length [m], curvature [1/m])
     for _ in range(int(rng.integers(0, 3))):
@@ -88,19 +90,28 @@ def random_marks(
     x = np.concatenate([[0.0], np.cumsum(ds * np.cos(mid))]) + rng.uniform(-20, 20)
     y = np.concatenate([[0.0], np.cumsum(ds * np.sin(mid))]) + rng.uniform(-20, 20)
     total = ds * len(kappa)
-    s_marks = np.arange(0.0, total - 0.5 * spacing, spacing)
+    # like planner.orientation_marks: marks at spacing, 2 spacing, ... (none closer than
+    # spacing / 2 to the end) and one at the end; the path itself starts at the car
+    s_marks = np.arange(spacing, total - 0.5 * spacing, spacing)
     s_marks = np.append(s_marks, total)
     i = np.minimum(np.round(s_marks / ds).astype(int), len(psi) - 1)
-    return np.stack([x[i], y[i], wrap_angle(psi[i])], axis=1)
+    marks = np.stack([x[i], y[i], wrap_angle(psi[i])], axis=1)
+    if jitter > 0:
+        marks[:, :2] += rng.normal(0.0, jitter, (len(marks), 2))
+    return marks
 
 
-def random_start(rng: np.random.Generator, marks: FloatArray) -> VehicleState:
-    """Start near the first mark: lateral offset up to 0.4 m, heading error up to 0.3 rad, v=0."""
+def random_start(rng: np.random.Generator, marks: FloatArray, spacing: float = 2.0) -> VehicleState:
+    """Start 0.25-1.75 spacings behind the first mark (the planner's path starts at the car,
+    its first mark is one spacing ahead), lateral offset up to 0.4 m, heading error up to
+    0.3 rad, standing."""
     x0, y0, h0 = marks[0]
+    back = float(rng.uniform(0.25 * spacing, 1.75 * spacing))
     lat = float(rng.uniform(-0.4, 0.4))
+    c, s = math.cos(h0), math.sin(h0)
     return VehicleState(
-        x=float(x0 - lat * math.sin(h0)),
-        y=float(y0 + lat * math.cos(h0)),
+        x=float(x0 - back * c - lat * s),
+        y=float(y0 - back * s + lat * c),
         psi=float(wrap_angle(h0 + rng.uniform(-0.3, 0.3))),
         v=0.0,
         steer=0.0,
@@ -121,8 +132,8 @@ def heldout_set(
 class TrainConfig:
     """What training does; stored in the weights' JSON file."""
 
-    n_paths: int = 120  # random training paths per DAgger round
-    rounds: int = 4  # DAgger rounds after the expert round
+    n_paths: int = 200  # random training paths per DAgger round
+    rounds: int = 6  # DAgger rounds after the expert round
     epochs_first: int = 12  # epochs after the expert round
     epochs_per_round: int = 6  # epochs after every later round
     batch_size: int = 512
@@ -132,7 +143,8 @@ class TrainConfig:
     beta: float = 0.5  # expert mixing probability, beta ** round
     steer_noise: float = 0.1  # [rad] action noise in the expert round
     accel_noise: float = 0.4  # [m/s^2]
-    sharp_prob: float = 0.15  # probability of a sharp corner per turn in training paths
+    sharp_prob: float = 0.3  # probability of a sharp corner per turn in training paths
+    mark_jitter: float = 0.05  # [m] noise on training mark positions
     dt: float = 0.1  # [s] controller period
     max_steps: int = 900  # per rollout
     n_eval: int = 40  # held-out paths per evaluation set
@@ -147,7 +159,7 @@ class TrainConfig:
                 continue
             if f.name in ("rounds", "n_eval"):
                 ok = isinstance(value, int) and value >= 0
-            elif f.name in ("steer_noise", "accel_noise", "sharp_prob"):
+            elif f.name in ("steer_noise", "accel_noise", "sharp_prob", "mark_jitter"):
                 ok = math.isfinite(value) and value >= 0
             else:
                 ok = math.isfinite(value) and value > 0
@@ -179,9 +191,16 @@ class TrainResult:
 
 
 # --- evaluation --------------------------------------------------------------------------------
-def _polyline_distance(px: float, py: float, marks: FloatArray) -> float:
-    a = marks[:-1, :2]
-    e = marks[1:, :2] - a
+def _approach_polyline(marks: FloatArray) -> FloatArray:
+    """Marks ``(m, 2)`` with a point 5 m before the first (against its heading) prepended."""
+    h0 = marks[0, 2]
+    back = marks[0, :2] - APPROACH * np.array([math.cos(h0), math.sin(h0)])
+    return np.vstack([back, marks[:, :2]])
+
+
+def _polyline_distance(px: float, py: float, line: FloatArray) -> float:
+    a = line[:-1]
+    e = line[1:] - a
     ln2 = np.maximum((e * e).sum(axis=1), 1e-12)
     t = np.clip(((px - a[:, 0]) * e[:, 0] + (py - a[:, 1]) * e[:, 1]) / ln2, 0.0, 1.0)
     dx = px - a[:, 0] - t * e[:, 0]
@@ -199,7 +218,8 @@ def evaluate(
 ) -> EvalResult:
     """Drive every path with ``tracker.command`` and the vehicle model; measure how it tracks.
 
-    Per path: ``max_cte``/``mean_cte`` (rear-axle distance to the marks polyline [m]),
+    Per path: ``max_cte``/``mean_cte`` (rear-axle distance to the marks polyline, with a straight
+    approach to the first mark along its heading [m]),
     ``worst_mark_miss`` (largest over marks 1.. of the closest approach [m]), ``final_pos_err``
     [m], ``final_heading_err`` [rad] (to the last mark's heading), ``final_speed`` [m/s],
     ``done`` (1/0), ``time`` [s], ``steps``.
@@ -208,6 +228,7 @@ def evaluate(
     rows = []
     for marks, start in zip(paths, starts, strict=True):
         tracker.reset()
+        line = _approach_polyline(marks)
         s = start
         ctes: list[float] = []
         traj = [(s.x, s.y)]
@@ -221,7 +242,7 @@ def evaluate(
             k += 1
             s = step_vehicle(s, cmd, dt, params)
             traj.append((s.x, s.y))
-            ctes.append(_polyline_distance(s.x, s.y, marks))
+            ctes.append(_polyline_distance(s.x, s.y, line))
         tr = np.array(traj)
         miss = np.sqrt(((tr[:, None, :] - marks[None, 1:, :2]) ** 2).sum(axis=2)).min(axis=0)
         rows.append(
@@ -360,7 +381,10 @@ def train(
         policy: NNTracker | None = None
         epoch = 0
         for rnd in range(cfg.rounds + 1):
-            marks = [random_marks(rng_paths, sharp_prob=cfg.sharp_prob) for _ in range(cfg.n_paths)]
+            marks = [
+                random_marks(rng_paths, sharp_prob=cfg.sharp_prob, jitter=cfg.mark_jitter)
+                for _ in range(cfg.n_paths)
+            ]
             starts = [random_start(rng_paths, m) for m in marks]
             f, lab = _rollout(
                 PathBatch(marks), starts, policy, cfg.beta**rnd, cfg, tcfg, params, rng_noise

@@ -30,6 +30,11 @@ __all__ = ["footprint", "front_point", "step_arrays", "step_vehicle"]
 FloatArray = NDArray[np.float64]
 
 
+def _clip(a: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> FloatArray:
+    """``np.clip`` without its per-call overhead (several microseconds on small arrays)."""
+    return np.minimum(np.maximum(a, lo), hi)
+
+
 def _check_dt(dt: float) -> None:
     if not (math.isfinite(dt) and dt > 0):
         raise ControlError(f"dt must be a positive number of seconds, got {dt!r}")
@@ -64,25 +69,23 @@ def step_arrays(
     psi0 = np.asarray(psi, dtype=float)
     v_lo = -params.max_reverse_speed if allow_reverse else 0.0  # [m/s]
     v_hi = params.max_speed  # [m/s]
-    v0 = np.clip(np.asarray(v, dtype=float), v_lo, v_hi)
-    d0 = np.clip(np.asarray(steer, dtype=float), -params.max_steer, params.max_steer)
+    v0 = _clip(np.asarray(v, dtype=float), v_lo, v_hi)
+    d0 = _clip(np.asarray(steer, dtype=float), -params.max_steer, params.max_steer)
 
     # 1. steering actuator: rate limit, then angle limit
-    target = np.clip(cs, -params.max_steer, params.max_steer)
+    target = _clip(cs, -params.max_steer, params.max_steer)
     max_delta = params.max_steer_rate * dt  # [rad]
-    d1 = np.clip(
-        d0 + np.clip(target - d0, -max_delta, max_delta), -params.max_steer, params.max_steer
-    )
+    d1 = _clip(d0 + _clip(target - d0, -max_delta, max_delta), -params.max_steer, params.max_steer)
 
     # 2. longitudinal: exact distance with the speed saturating at v_lo / v_hi inside the period
-    a = np.clip(ca, -params.max_decel, params.max_accel)
+    a = _clip(ca, -params.max_decel, params.max_accel)
     v_free = v0 + a * dt
-    v1 = np.clip(v_free, v_lo, v_hi)
+    v1 = _clip(v_free, v_lo, v_hi)
     bound = np.where(v_free > v_hi, v_hi, v_lo)
     saturated = (v_free > v_hi) | (v_free < v_lo)
     safe_a = np.where(a == 0.0, 1.0, a)
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        t_sat = np.where(saturated, np.clip((bound - v0) / safe_a, 0.0, dt), dt)  # [s]
+        t_sat = np.where(saturated, _clip((bound - v0) / safe_a, 0.0, dt), dt)  # [s]
     s = v0 * t_sat + 0.5 * a * t_sat**2 + np.where(saturated, bound * (dt - t_sat), 0.0)  # [m]
 
     # 3. exact arc: heading change kappa * s, chord of length s * sinc(dpsi / 2) at psi + dpsi / 2
