@@ -382,11 +382,42 @@ class MamdaniEngine:
                 self._check_term(k, leaf.variable, leaf.term, self.inputs, "input")
             for var, term in rule.consequent.items():
                 self._check_term(k, var, term, self.outputs, "output")
-        # consequent index table per output: (rule index, term row) pairs
-        self._conseq: dict[str, list[tuple[int, int]]] = {name: [] for name in self.outputs}
-        for k, rule in enumerate(self.rules):
-            for var, term in rule.consequent.items():
-                self._conseq[var].append((k, self.outputs[var].term_names.index(term)))
+        # consequent masks per output: (n_rules, n_terms), 1 where the rule sets that term
+        self._conseq: dict[str, FloatArray] = {}
+        for out_name, out_var in self.outputs.items():
+            mask = np.zeros((len(self.rules), len(out_var.terms)))
+            for k, rule in enumerate(self.rules):
+                if out_name in rule.consequent:
+                    mask[k, out_var.term_names.index(rule.consequent[out_name])] = 1.0
+            self._conseq[out_name] = mask
+        self._compile()
+
+    def _compile(self) -> None:
+        """Flatten the antecedents into a program over unique sub-expressions."""
+        leaf_row: dict[tuple[str, str], int] = {}
+        for name, var in self.inputs.items():
+            for term in var.terms:
+                leaf_row[(name, term)] = len(leaf_row)
+        slots: dict[Expr, int] = {}
+        program: list[tuple[str, tuple[int, ...]]] = []
+
+        def visit(expr: Expr) -> int:
+            if expr in slots:
+                return slots[expr]
+            op: tuple[str, tuple[int, ...]]
+            if isinstance(expr, Is):
+                op = ("leaf", (leaf_row[(expr.variable, expr.term)],))
+            elif isinstance(expr, Not):
+                op = ("not", (visit(expr.operand),))
+            else:
+                kind = "and" if isinstance(expr, And) else "or"
+                op = (kind, tuple(visit(o) for o in expr.operands))
+            program.append(op)
+            slots[expr] = len(program) - 1
+            return slots[expr]
+
+        self._rule_slots = [visit(rule.antecedent) for rule in self.rules]
+        self._program = program
 
     @staticmethod
     def _check_term(
@@ -425,25 +456,42 @@ class MamdaniEngine:
         valid = np.ones(arrays[0].size, dtype=bool)
         for a in flat.values():
             valid &= np.isfinite(a)
-        # fuzzify: memberships[var][term] -> (B,)
-        mu: dict[str, dict[str, FloatArray]] = {}
+        # fuzzify every input term: rows (n_input_terms, B), linear interpolation as np.interp
+        rows = []
         for name, var in self.inputs.items():
-            x = np.clip(np.where(valid, flat[name], var.universe[0]), *var.bounds)
-            mu[name] = {t: np.interp(x, var.universe, var.mf[i]) for i, t in enumerate(var.terms)}
-        strengths = np.stack([self._strength(r.antecedent, mu) for r in self.rules], axis=-1)
-        strengths = np.where(valid[:, None], strengths, 0.0)
+            u = var.universe
+            x = np.minimum(np.maximum(np.where(valid, flat[name], u[0]), u[0]), u[-1])
+            i = np.minimum(np.searchsorted(u, x, side="right") - 1, u.size - 2)
+            w = (x - u[i]) / (u[i + 1] - u[i])
+            rows.append(var.mf[:, i] + w * (var.mf[:, i + 1] - var.mf[:, i]))
+        mu = np.concatenate(rows, axis=0)
+        values: list[FloatArray] = []
+        for kind, args in self._program:
+            if kind == "leaf":
+                values.append(mu[args[0]])
+            elif kind == "not":
+                values.append(1.0 - values[args[0]])
+            else:
+                acc = values[args[0]]
+                for slot in args[1:]:
+                    other = values[slot]
+                    acc = np.minimum(acc, other) if kind == "and" else np.maximum(acc, other)
+                values.append(acc)
+        strengths = np.stack([values[k] for k in self._rule_slots], axis=0)  # (R, B)
+        strengths = np.where(valid[None, :], strengths, 0.0)
         outputs: dict[str, FloatArray] = {}
         fired = valid.copy()
         for name, var in self.outputs.items():
-            cuts = np.zeros((strengths.shape[0], len(var.terms)))
-            for k, row in self._conseq[name]:
-                np.maximum(cuts[:, row], strengths[:, k], out=cuts[:, row])
-            ok = cuts.max(axis=1, initial=0.0) > self.firing_threshold
-            value = np.full(strengths.shape[0], np.nan)
-            if np.any(ok):
+            cuts = np.max(strengths[:, :, None] * self._conseq[name][:, None, :], axis=0)  # (B, T)
+            ok = cuts.max(axis=1) > self.firing_threshold
+            value = np.full(cuts.shape[0], np.nan)
+            if ok.all():
+                value = _defuzzify(var.universe, var.mf, cuts, self.defuzzification)
+            elif ok.any():
                 value[ok] = _defuzzify(var.universe, var.mf, cuts[ok], self.defuzzification)
             outputs[name] = value.reshape(shape)
             fired &= ok
+        strengths = strengths.T
         return MamdaniResult(
             outputs=outputs,
             fired=fired.reshape(shape),
@@ -455,60 +503,79 @@ class MamdaniEngine:
         res = self.evaluate(inputs)
         return {k: float(v) for k, v in res.outputs.items()}, bool(res.fired)
 
-    def _strength(self, expr: Expr, mu: dict[str, dict[str, FloatArray]]) -> FloatArray:
-        if isinstance(expr, Is):
-            return mu[expr.variable][expr.term]
-        if isinstance(expr, Not):
-            return 1.0 - self._strength(expr.operand, mu)
-        parts = [self._strength(o, mu) for o in expr.operands]
-        if isinstance(expr, And):
-            return np.minimum.reduce(parts)
-        return np.maximum.reduce(parts)
-
 
 # --------------------------------------------------------------------------- defuzzification
 
 
-def _refined(x: FloatArray, mf: FloatArray, cuts: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Points and aggregated membership of the clipped, max-aggregated output set.
+def _split(
+    x0: FloatArray, x1: FloatArray, m0: FloatArray, m1: FloatArray, cuts: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Refine universe intervals at the points where clipped terms cross their cut.
 
-    Per universe interval the points are its two ends plus, for each term, the point where the
-    term's interpolated membership crosses its cut (sorted; unused slots repeat the right end).
-    Returns ``p`` and ``y``, both shape (B, n_intervals, n_terms + 2).
+    ``x0``, ``x1``: interval ends, shape S; ``m0``, ``m1``: each term's membership at the ends and
+    ``cuts`` its clip level, shape (T, *S) (broadcastable). Returns the points ``p`` (the two ends
+    plus, per term, the crossing of its interpolated membership with its cut; sorted, unused
+    slots repeat the right end) and the aggregated membership ``y`` there, both (*S, T + 2).
+    This is exactly the refinement scikit-fuzzy applies before defuzzifying.
     """
-    x0, x1 = x[:-1], x[1:]  # (N-1,)
-    m0, m1 = mf[:, :-1], mf[:, 1:]  # (T, N-1)
+    shape = np.broadcast_shapes(x0.shape, x1.shape, m0.shape[1:], m1.shape[1:], cuts.shape[1:])
+    n_terms = m0.shape[0]
+    x0 = np.broadcast_to(x0, shape)
+    x1 = np.broadcast_to(x1, shape)
+    m0 = np.broadcast_to(m0, (n_terms, *shape))
+    m1 = np.broadcast_to(m1, (n_terms, *shape))
+    c = np.broadcast_to(cuts, (n_terms, *shape))
     dx = x1 - x0
-    c = cuts[:, :, None]  # (B, T, 1)
-    ge0 = m0[None] >= c
-    ge1 = m1[None] >= c
-    cross = ge0 != ge1
+    cross = (m0 >= c) != (m1 >= c)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = x0 + (c - m0[None]) * dx / (m1 - m0)[None]
-    t = np.where(cross, t, np.nan)  # (B, T, N-1)
-    inner = np.sort(np.moveaxis(t, 1, 2), axis=-1)  # (B, N-1, T), nan last
-    inner = np.where(np.isnan(inner), x1[None, :, None], inner)
-    b = cuts.shape[0]
-    p = np.concatenate(
-        [
-            np.broadcast_to(x0[None, :, None], (b, x0.size, 1)),
-            inner,
-            np.broadcast_to(x1[None, :, None], (b, x0.size, 1)),
-        ],
-        axis=-1,
-    )  # (B, N-1, T+2)
-    slope = (m1 - m0) / dx  # (T, N-1)
-    rel = p - x0[None, :, None]
+        t = np.where(cross, x0 + (c - m0) * dx / (m1 - m0), np.nan)
+    inner = np.sort(np.moveaxis(t, 0, -1), axis=-1)  # nan sorts last
+    inner = np.where(np.isnan(inner), x1[..., None], inner)
+    p = np.concatenate([x0[..., None], inner, x1[..., None]], axis=-1)
+    rel = p - x0[..., None]
+    slope = (m1 - m0) / dx
     y = np.zeros_like(p)
-    for j in range(mf.shape[0]):
-        term = m0[j][None, :, None] + rel * slope[j][None, :, None]
-        np.maximum(y, np.minimum(term, cuts[:, j][:, None, None]), out=y)
+    for j in range(n_terms):
+        term = m0[j][..., None] + rel * slope[j][..., None]
+        np.maximum(y, np.minimum(term, c[j][..., None]), out=y)
     return p, y
+
+
+def _trapezoids(
+    p0: FloatArray, p1: FloatArray, y0: FloatArray, y1: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Area and first moment of the linear pieces from (p0, y0) to (p1, y1)."""
+    h = p1 - p0
+    area = 0.5 * h * (y0 + y1)
+    moment = 0.5 * h * p0 * (y0 + y1) + h * h * (y0 + 2.0 * y1) / 6.0
+    return area, moment
+
+
+def _centroid(x: FloatArray, mf: FloatArray, cuts: FloatArray) -> FloatArray:
+    """Exact centroid of the refined piecewise-linear aggregate (see :func:`_split`).
+
+    Integrates on the universe grid and refines only the intervals where some term crosses its
+    cut (at most two per unimodal term), which keeps large batches cheap.
+    """
+    grid = np.max(np.minimum(mf[None], cuts[:, :, None]), axis=1)  # (B, N)
+    area, moment = _trapezoids(x[:-1], x[1:], grid[:, :-1], grid[:, 1:])  # (B, N-1)
+    c = cuts[:, :, None]
+    crossing = ((mf[None, :, :-1] >= c) != (mf[None, :, 1:] >= c)).any(axis=1)  # (B, N-1)
+    rows, cols = np.nonzero(crossing)
+    if rows.size:
+        p, y = _split(x[cols], x[cols + 1], mf[:, cols], mf[:, cols + 1], cuts[rows].T)
+        a, m = _trapezoids(p[:, :-1], p[:, 1:], y[:, :-1], y[:, 1:])
+        area[rows, cols] = a.sum(axis=1)
+        moment[rows, cols] = m.sum(axis=1)
+    return moment.sum(axis=1) / area.sum(axis=1)
 
 
 def _defuzzify(x: FloatArray, mf: FloatArray, cuts: FloatArray, method: str) -> FloatArray:
     """Crisp values for each row of ``cuts`` (B, T); every row has some cut > 0."""
-    p, y = _refined(x, mf, cuts)
+    if method == "centroid":
+        return _centroid(x, mf, cuts)
+    # bisector and mean of maximum: on the fully refined sequence of points
+    p, y = _split(x[:-1], x[1:], mf[:, None, :-1], mf[:, None, 1:], cuts.T[:, :, None])
     b = p.shape[0]
     p = p.reshape(b, -1)
     y = y.reshape(b, -1)
@@ -518,14 +585,10 @@ def _defuzzify(x: FloatArray, mf: FloatArray, cuts: FloatArray, method: str) -> 
         distinct[:, 1:] = np.diff(p, axis=1) > 0
         top = distinct & (y >= y.max(axis=1, keepdims=True))
         return (top * p).sum(axis=1) / top.sum(axis=1)
-    h = np.diff(p, axis=1)
-    ya, yb = y[:, :-1], y[:, 1:]
-    pa = p[:, :-1]
-    area = 0.5 * h * (ya + yb)
-    if method == "centroid":
-        moment = 0.5 * h * pa * (ya + yb) + h * h * (ya + 2.0 * yb) / 6.0
-        return moment.sum(axis=1) / area.sum(axis=1)
     # bisector: first sub-segment where the cumulative area reaches half, solved exactly there
+    area, _ = _trapezoids(p[:, :-1], p[:, 1:], y[:, :-1], y[:, 1:])
+    h = np.diff(p, axis=1)
+    ya, yb, pa = y[:, :-1], y[:, 1:], p[:, :-1]
     cum = np.cumsum(area, axis=1)
     half = 0.5 * cum[:, -1]
     k = np.argmax(cum >= half[:, None], axis=1)
