@@ -39,7 +39,7 @@ from typing import Any
 
 import pandas as pd
 
-from cosim.analysis import run_dir_metrics, tidy_frame
+from cosim.analysis import METRIC_DOCS, run_dir_metrics, tidy_frame
 from cosim.errors import CosimError
 
 POLICIES: tuple[str, ...] = ("paper", "smooth")
@@ -132,6 +132,14 @@ def is_complete(run_dir: Path) -> bool:
     return (run_dir / "summary.json").is_file() and (run_dir / "steps.parquet").is_file()
 
 
+def _error_dict(exc: BaseException) -> dict[str, str]:
+    return {
+        "type": type(exc).__name__,
+        "message": str(exc),
+        "traceback": "".join(traceback.format_exception(exc)),
+    }
+
+
 # -- the task, run inside a worker process ---------------------------------------------------
 
 
@@ -175,18 +183,15 @@ def execute_run(
                 fn = run_fn if run_fn is not None else _default_run_fn()
                 fn(spec.ref, out, seed=spec.seed, policy=spec.policy, figures=figures)
                 record["status"] = "done"
-            record["row"] = {**run_dir_metrics(out), "ref": spec.ref}
         except Exception as exc:  # a failing run is recorded and the batch goes on
-            if is_complete(out):  # another process finished this run meanwhile
-                record["status"] = "skipped"
+            # another process may have finished this very run meanwhile (a killed batch's orphan)
+            record["status"] = "skipped" if is_complete(out) else "failed"
+            record["error"] = None if is_complete(out) else _error_dict(exc)
+        if record["status"] != "failed":
+            try:
                 record["row"] = {**run_dir_metrics(out), "ref": spec.ref}
-            else:
-                record["status"] = "failed"
-                record["error"] = {
-                    "type": type(exc).__name__,
-                    "message": str(exc),
-                    "traceback": traceback.format_exc(),
-                }
+            except CosimError as exc:
+                record["status"], record["error"] = "failed", _error_dict(exc)
     record["wall_s"] = time.perf_counter() - t0
     return record
 
@@ -408,8 +413,12 @@ def _known_rows(out_dir: Path, specs: list[RunSpec], retry_failed: bool) -> dict
         if d.name.startswith(".") or not is_complete(d):
             continue
         row = cached.get(d.name)
-        if row is None or row.get("outcome") == "error":
-            row = {**run_dir_metrics(d), "ref": refs.get(d.name, "")}
+        if row is None or row.get("outcome") == "error" or any(k not in row for k in METRIC_DOCS):
+            try:
+                row = {**run_dir_metrics(d), "ref": refs.get(d.name, "")}
+            except CosimError as exc:  # a finished run whose steps cannot be analysed
+                row = {"run_id": d.name, "ref": refs.get(d.name, ""), "outcome": "error"}
+                row["error"] = f"{type(exc).__name__}: {exc}"
         rows[d.name] = row
     if not retry_failed:
         for f in sorted((out_dir / FAILED).glob("*.json")):
