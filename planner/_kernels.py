@@ -233,3 +233,193 @@ def descent_success_all(pot, blocked, goal):  # pragma: no cover - compiled
             for k in range(n):
                 state[path_j[k], path_i[k]] = result
     return state == 1
+
+
+# --- multigrid-preconditioned conjugate gradients on A x = b, A = I - N/4 over unknown cells ---
+
+
+@njit(cache=True)
+def rb_sweep(x, b, fixed, first):  # pragma: no cover - compiled
+    """One red-black Gauss-Seidel sweep of x_c = b_c + (sum of 4 neighbours) / 4; colour first."""
+    ny, nx = x.shape
+    for c in range(2):
+        colour = first if c == 0 else 1 - first
+        for j in range(1, ny - 1):
+            start = 1 + ((j + 1 + colour) & 1)
+            for i in range(start, nx - 1, 2):
+                if not fixed[j, i]:
+                    x[j, i] = b[j, i] + 0.25 * (
+                        x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i]
+                    )
+
+
+@njit(cache=True)
+def residual(x, b, fixed, r):  # pragma: no cover - compiled
+    """r = b - A x on unknown cells, 0 elsewhere."""
+    ny, nx = x.shape
+    for j in range(ny):
+        for i in range(nx):
+            if fixed[j, i]:
+                r[j, i] = 0.0
+            else:
+                r[j, i] = (
+                    b[j, i]
+                    - x[j, i]
+                    + 0.25 * (x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i])
+                )
+
+
+@njit(cache=True)
+def restrict_sum(r, fixed_c, out, scale):  # pragma: no cover - compiled
+    """Coarse right-hand side: scale * sum of the 2 x 2 children (padded index K <-> 2K-1, 2K)."""
+    nyc, nxc = out.shape
+    for jc in range(nyc):
+        for ic in range(nxc):
+            if fixed_c[jc, ic]:
+                out[jc, ic] = 0.0
+            else:
+                j = 2 * jc - 1
+                i = 2 * ic - 1
+                out[jc, ic] = scale * (r[j, i] + r[j, i + 1] + r[j + 1, i] + r[j + 1, i + 1])
+
+
+@njit(cache=True)
+def prolong_add(x, e_c, fixed):  # pragma: no cover - compiled
+    """x += piecewise-constant interpolation of the coarse correction e_c (unknown cells only)."""
+    ny, nx = x.shape
+    for j in range(1, ny - 1):
+        for i in range(1, nx - 1):
+            if not fixed[j, i]:
+                x[j, i] += e_c[(j + 1) // 2, (i + 1) // 2]
+
+
+@njit(cache=True)
+def coarsen_fixed(fixed, fixed_c, need):  # pragma: no cover - compiled
+    """A coarse cell is unknown if at least ``need`` of its 4 children are; the ring stays fixed."""
+    nyc, nxc = fixed_c.shape
+    ny, nx = fixed.shape
+    for jc in range(nyc):
+        for ic in range(nxc):
+            if jc == 0 or ic == 0 or jc == nyc - 1 or ic == nxc - 1:
+                fixed_c[jc, ic] = True
+                continue
+            j = 2 * jc - 1
+            i = 2 * ic - 1
+            n = 0
+            for dj in range(2):
+                for di in range(2):
+                    if j + dj < ny and i + di < nx and not fixed[j + dj, i + di]:
+                        n += 1
+            fixed_c[jc, ic] = n < need
+
+
+@njit(cache=True)
+def apply_a_dot(p, fixed, q):  # pragma: no cover - compiled
+    """q = A p (unknown cells; p is 0 on fixed cells); returns (p, q)."""
+    ny, nx = p.shape
+    s = 0.0
+    for j in range(1, ny - 1):
+        for i in range(1, nx - 1):
+            if fixed[j, i]:
+                q[j, i] = 0.0
+            else:
+                v = p[j, i] - 0.25 * (p[j, i + 1] + p[j, i - 1] + p[j + 1, i] + p[j - 1, i])
+                q[j, i] = v
+                s += p[j, i] * v
+    return s
+
+
+@njit(cache=True)
+def cg_update(x, r, p, q, alpha):  # pragma: no cover - compiled
+    """x += alpha p, r -= alpha q; returns max |r|."""
+    ny, nx = x.shape
+    m = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            x[j, i] += alpha * p[j, i]
+            r[j, i] -= alpha * q[j, i]
+            a = abs(r[j, i])
+            if a > m:
+                m = a
+    return m
+
+
+@njit(cache=True)
+def dot(a, b):  # pragma: no cover - compiled
+    """Sum of a * b."""
+    ny, nx = a.shape
+    s = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            s += a[j, i] * b[j, i]
+    return s
+
+
+@njit(cache=True)
+def cg_direction(p, z, beta):  # pragma: no cover - compiled
+    """p = z + beta p."""
+    ny, nx = p.shape
+    for j in range(ny):
+        for i in range(nx):
+            p[j, i] = z[j, i] + beta * p[j, i]
+
+
+@njit(cache=True)
+def restrict_bilinear(r, fixed_c, out, scale):  # pragma: no cover - compiled
+    """Coarse rhs = scale * (transpose of bilinear cell-centred interpolation) applied to r."""
+    nyc, nxc = out.shape
+    ny, nx = r.shape
+    out[:, :] = 0.0
+    for j in range(1, ny - 1):
+        jc = (j + 1) // 2
+        jn = jc - 1 if (j & 1) == 1 else jc + 1
+        for i in range(1, nx - 1):
+            v = r[j, i]
+            if v == 0.0:
+                continue
+            ic = (i + 1) // 2
+            inn = ic - 1 if (i & 1) == 1 else ic + 1
+            out[jc, ic] += 0.5625 * v
+            out[jc, inn] += 0.1875 * v
+            out[jn, ic] += 0.1875 * v
+            out[jn, inn] += 0.0625 * v
+    for jc in range(nyc):
+        for ic in range(nxc):
+            if fixed_c[jc, ic]:
+                out[jc, ic] = 0.0
+            else:
+                out[jc, ic] *= scale
+
+
+@njit(cache=True)
+def prolong_bilinear_add(x, e_c, fixed):  # pragma: no cover - compiled
+    """x += bilinear cell-centred interpolation of e_c (0 on fixed coarse cells)."""
+    ny, nx = x.shape
+    for j in range(1, ny - 1):
+        jc = (j + 1) // 2
+        jn = jc - 1 if (j & 1) == 1 else jc + 1
+        for i in range(1, nx - 1):
+            if fixed[j, i]:
+                continue
+            ic = (i + 1) // 2
+            inn = ic - 1 if (i & 1) == 1 else ic + 1
+            x[j, i] += (
+                0.5625 * e_c[jc, ic] + 0.1875 * (e_c[jc, inn] + e_c[jn, ic]) + 0.0625 * e_c[jn, inn]
+            )
+
+
+@njit(cache=True)
+def descent_defects(pot, unknown):  # pragma: no cover - compiled
+    """Mask of unknown cells with no strictly lower 4-neighbour in pot (descent could stall)."""
+    ny, nx = pot.shape
+    bad = np.zeros((ny, nx), dtype=np.bool_)
+    for j in range(1, ny - 1):
+        for i in range(1, nx - 1):
+            if not unknown[j, i]:
+                continue
+            c = pot[j, i]
+            if not (
+                pot[j, i + 1] < c or pot[j, i - 1] < c or pot[j + 1, i] < c or pot[j - 1, i] < c
+            ) or not (c < np.inf):
+                bad[j, i] = True
+    return bad

@@ -22,17 +22,19 @@ METHODS: tuple[str, ...] = (
     "sor",
     "direct",
     "multigrid",
+    "multigrid-log",
     "log-newton",
     "log-gauss-seidel",
 )
 #: The method used when ``method=None``.
-DEFAULT_METHOD = "direct"
+DEFAULT_METHOD = "multigrid-log"
 
 _DEFAULT_TOL: dict[str, float] = {
     "gauss-seidel": 1e-6,
     "sor": 1e-12,
     "direct": 0.0,
-    "multigrid": 1e-12,
+    "multigrid": 1e-11,
+    "multigrid-log": 1e-13,
     "log-newton": 1e-10,
     "log-gauss-seidel": 1e-10,
 }
@@ -41,6 +43,7 @@ _DEFAULT_MAX_ITER: dict[str, int] = {
     "sor": 1_000_000,
     "direct": 1,
     "multigrid": 200,
+    "multigrid-log": 200,
     "log-newton": 200,
     "log-gauss-seidel": 10_000_000,
 }
@@ -237,6 +240,7 @@ def solve_field(
         "sor": lambda: S.solve_sor(problem, tol_v, iters),
         "direct": lambda: S.solve_direct(problem),
         "multigrid": lambda: S.solve_multigrid(problem, tol_v, iters),
+        "multigrid-log": lambda: S.solve_peeled(problem, tol_v, iters),
         "log-newton": lambda: S.solve_log_newton(problem, tol_v, iters),
         "log-gauss-seidel": lambda: S.solve_log_gauss_seidel(problem, tol_v, iters),
     }[name]

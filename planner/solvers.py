@@ -172,3 +172,162 @@ def solve_log_gauss_seidel(problem: Problem, tol: float, max_iter: int, w0=None)
     w[~(problem.unknown | problem.goal)] = np.inf
     its, change = K.log_gauss_seidel(w, problem.fixed, tol, max_iter)
     return Solution(w, "W", int(its), bool(change < tol), float(change))
+
+
+class Multigrid:
+    """Cell-centred geometric multigrid V-cycle for A = I - N/4 on the unknown cells.
+
+    A coarse cell is unknown if at least ``need`` of its 4 children are; residuals are restricted by
+    ``scale`` times the sum of the children, corrections prolonged piecewise constant (aggregation);
+    red-black Gauss-Seidel smoothing before, black-red after: a symmetric preconditioner for
+    conjugate gradients. need=3, scale=1 were the fastest on the car park (14 PCG iterations to a
+    residual of 1e-12 at 1000 x 600, against 32 for need=1, scale=0.7).
+    """
+
+    def __init__(
+        self,
+        fixed: NDArray[np.bool_],
+        pre: int = 2,
+        post: int = 2,
+        coarse: int = 8,
+        scale: float = 1.0,
+        need: int = 3,
+    ):
+        self.fixed = [np.ascontiguousarray(fixed)]
+        while min(self.fixed[-1].shape) - 2 > coarse:
+            ny, nx = (s - 2 for s in self.fixed[-1].shape)
+            fc = np.empty(((ny + 1) // 2 + 2, (nx + 1) // 2 + 2), dtype=bool)
+            K.coarsen_fixed(self.fixed[-1], fc, need)
+            self.fixed.append(fc)
+        self.pre = pre
+        self.post = post
+        self.scale = scale
+        self.x = [np.zeros(f.shape) for f in self.fixed]
+        self.b = [np.zeros(f.shape) for f in self.fixed]
+        self.r = [np.zeros(f.shape) for f in self.fixed]
+
+    def apply(self, rhs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+        """out = V-cycle(rhs) starting from zero."""
+        self.b[0][...] = rhs
+        self._cycle(0)
+        out[...] = self.x[0]
+
+    def _cycle(self, lev: int) -> None:
+        x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
+        x[...] = 0.0
+        if lev == len(self.fixed) - 1:
+            for _ in range(4 * max(x.shape)):
+                K.rb_sweep(x, b, fixed, 0)
+            for _ in range(4 * max(x.shape)):
+                K.rb_sweep(x, b, fixed, 1)
+            return
+        for _ in range(self.pre):
+            K.rb_sweep(x, b, fixed, 0)
+        K.residual(x, b, fixed, self.r[lev])
+        K.restrict_sum(self.r[lev], self.fixed[lev + 1], self.b[lev + 1], self.scale)
+        self._cycle(lev + 1)
+        K.prolong_add(x, self.x[lev + 1], fixed)
+        for _ in range(self.post):
+            K.rb_sweep(x, b, fixed, 1)
+
+
+def mg_pcg(
+    v: NDArray[np.float64], fixed: NDArray[np.bool_], tol: float, max_iter: int
+) -> tuple[int, float]:
+    """Conjugate gradients preconditioned by a multigrid V-cycle, in place on v (fixed cells
+    keep their values); stops when the largest residual |mean of neighbours - v| < tol."""
+    mg = Multigrid(fixed)
+    zero = np.zeros_like(v)
+    r = np.zeros_like(v)
+    K.residual(v, zero, fixed, r)
+    e = np.zeros_like(v)
+    z = np.zeros_like(v)
+    q = np.zeros_like(v)
+    res = float(np.abs(r).max())
+    if res < tol:
+        return 0, res
+    mg.apply(r, z)
+    p = z.copy()
+    rz = K.dot(r, z)
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007
+        pq = K.apply_a_dot(p, fixed, q)
+        alpha = rz / pq
+        res = K.cg_update(e, r, p, q, alpha)
+        if res < tol:
+            break
+        mg.apply(r, z)
+        rz_new = K.dot(r, z)
+        K.cg_direction(p, z, rz_new / rz)
+        rz = rz_new
+    v += e
+    return it, res
+
+
+def solve_multigrid(problem: Problem, tol: float, max_iter: int) -> Solution:
+    """V by multigrid-preconditioned CG, to a largest residual below tol."""
+    v = np.zeros(problem.unknown.shape)
+    v[problem.goal] = 1.0
+    its, res = mg_pcg(v, problem.fixed, tol, max_iter)
+    return Solution(v, "V", its, bool(res < tol), res)
+
+
+def solve_peeled(
+    problem: Problem, tol: float, max_iter: int, floor: float = 1e-8, max_levels: int = 400
+) -> Solution:
+    """W = -log V by multigrid-CG on V, verified, then "peeling" where it is not resolved.
+
+    After the V solve every unknown cell must have a strictly lower 4-neighbour in W (then steepest
+    descent reaches the goal from every cell, as a strictly decreasing walk ends only at the goal).
+    If some cells do not, the region where V is below ``floor`` (at least 10 x the largest V of a
+    defective cell) is solved again as its own Dirichlet problem scaled by 1/floor, with the
+    boundary values of the level before, and so on until no such cell is left. An absolute
+    tolerance cannot resolve V << tol; each peel level starts again at V ~ 1, so the relative
+    error stays about tol / floor and nothing underflows (mazes: V < 1e-308 is fine).
+    """
+    shape = problem.unknown.shape
+    v = np.zeros(shape)
+    v[problem.goal] = 1.0
+    its, res = mg_pcg(v, problem.fixed, tol, max_iter)
+    total_its = its
+    converged = res < tol
+    w = np.full(shape, np.inf)
+    pos = problem.goal | (problem.unknown & (v > 0.0))
+    w[pos] = -np.log(v[pos])
+    bad = K.descent_defects(w, problem.unknown)
+    if not bad.any():
+        return Solution(w, "W", total_its, bool(converged), float(res))
+    first = min(max(10.0 * float(v[bad].max()), floor), 1e-3)
+    good = problem.goal | (problem.unknown & (v >= first))
+    w[~good] = np.inf
+    deep = problem.unknown & ~good
+    w_ref = -math.log(first) - (-math.log(floor))
+    log_floor = -math.log(floor)
+    levels = 0
+    while deep.any() and levels < max_levels:
+        levels += 1
+        w_ref += log_floor
+        jj, ii = np.nonzero(deep)
+        j0, j1 = int(jj.min()) - 1, int(jj.max()) + 2
+        i0, i1 = int(ii.min()) - 1, int(ii.max()) + 2
+        sub_deep = deep[j0:j1, i0:i1]
+        sub_w = w[j0:j1, i0:i1]
+        fixed = ~sub_deep
+        # boundary values, scaled by exp(w_ref); only cells next to the deep set matter
+        near = np.zeros_like(sub_deep)
+        near[1:-1, 1:-1] = (
+            sub_deep[2:, 1:-1] | sub_deep[:-2, 1:-1] | sub_deep[1:-1, 2:] | sub_deep[1:-1, :-2]
+        )
+        sv = np.zeros(sub_deep.shape)
+        b = near & fixed & np.isfinite(sub_w)
+        sv[b] = np.exp(np.minimum(w_ref - sub_w[b], 700.0))
+        its, res = mg_pcg(sv, fixed, tol, max_iter)
+        total_its += its
+        converged = converged and res < tol
+        ok = sub_deep & (sv >= floor)
+        if levels == max_levels:  # give up resolving further: keep what is positive
+            ok = sub_deep & (sv > 0.0)
+        sub_w[ok] = w_ref - np.log(sv[ok])
+        deep[j0:j1, i0:i1] = sub_deep & ~ok
+    bad = K.descent_defects(w, problem.unknown)
+    return Solution(w, "W", total_its, bool(converged and not bad.any()), float(res))
