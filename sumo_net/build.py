@@ -132,16 +132,15 @@ def read_geometry(spec: LotSpec, net_file: Path) -> LotGeometry:
     """Geometry of the built lot: lanes and junctions from the net file, bays from the layout."""
     import sumolib
 
-    net = sumolib.net.readNet(str(net_file), withInternal=True)
+    net = sumolib.net.readNet(str(net_file))
     lay = spec.layout
     lanes: dict[str, np.ndarray] = {}
     polys: list[np.ndarray] = []
-    for edge in net.getEdges(withInternal=True):
+    for edge in net.getEdges(withInternal=False):  # internal lanes lie inside junction shapes
         for lane in edge.getLanes():
             shape = np.array(lane.getShape(), dtype=float)
             polys += _lane_polygon(shape, lane.getWidth())
-            if not edge.isSpecial():
-                lanes[edge.getID()] = shape
+            lanes[edge.getID()] = shape
     for node in net.getNodes():
         shape = np.array(node.getShape(), dtype=float)
         if len(shape) >= 3:

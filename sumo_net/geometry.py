@@ -6,7 +6,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
@@ -98,33 +98,6 @@ def rasterise(
     return mask
 
 
-def _grid_class() -> Any:
-    try:
-        from planner import OccupancyGrid as grid_cls
-    except ImportError:  # planner not written yet: same constructor, see docs/interfaces.md
-        grid_cls = _FallbackGrid
-    return grid_cls
-
-
-@dataclass(frozen=True, eq=False)
-class _FallbackGrid:
-    """Stand-in with the constructor of ``planner.OccupancyGrid`` (used only if it is missing)."""
-
-    occupied: np.ndarray
-    resolution: float
-    origin: tuple[float, float]
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.occupied.shape  # type: ignore[return-value]
-
-    def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
-        """(i, j) of the cell containing world point (x, y)."""
-        i = int(math.floor((x - self.origin[0]) / self.resolution))
-        j = int(math.floor((y - self.origin[1]) / self.resolution))
-        return i, j
-
-
 def grid_shape(
     bounds: Sequence[float], resolution: float
 ) -> tuple[tuple[int, int], tuple[float, float]]:
@@ -171,8 +144,10 @@ def occupancy_grid(
     obstacle rectangle (n, 4, 2); then every cell within ``inflation`` [m] (centre to centre)
     of an occupied cell is occupied too.
     """
+    from planner import OccupancyGrid  # lazy: planner pulls in numba
+
     occupied, origin = occupancy_mask(geometry, resolution, obstacles, inflation)
-    return _grid_class()(occupied=occupied, resolution=float(resolution), origin=origin)
+    return OccupancyGrid(occupied=occupied, resolution=float(resolution), origin=origin)
 
 
 def car_rectangle(

@@ -141,14 +141,18 @@ class LotSpec:
         num("bay_width", 2.2, 4.0, "m (a 1.8 m wide car must fit)")
         num("bay_length", 4.8, 8.0, "m (a 4.5 m long car must fit)")
         num("aisle_width", 5.0, 12.0, "m")
-        lo, hi = math.pi / 4, math.pi / 2
-        v = self.bay_angle
-        if isinstance(v, bool) or not isinstance(v, int | float) or not lo - 1e-9 <= v <= hi + 1e-9:
+        lo_a, hi_a = math.pi / 4, math.pi / 2
+        ang = self.bay_angle
+        if (
+            isinstance(ang, bool)
+            or not isinstance(ang, int | float)
+            or not lo_a - 1e-9 <= ang <= hi_a + 1e-9
+        ):
             raise ScenarioError(
-                f"lot.bay_angle = {v!r} rad is out of range; allowed {lo:.6f}..{hi:.6f} rad "
+                f"lot.bay_angle = {ang!r} rad is out of range; allowed {lo_a:.6f}..{hi_a:.6f} rad "
                 "(45..90 degrees; in TOML you may write bay_angle_deg)"
             )
-        object.__setattr__(self, "bay_angle", float(min(max(v, lo), hi)))
+        object.__setattr__(self, "bay_angle", float(min(max(ang, lo_a), hi_a)))
         for name in ("entrance", "exit"):
             if getattr(self, name) not in SIDES:
                 raise ScenarioError(f"lot.{name} = {getattr(self, name)!r}; allowed {SIDES}")
@@ -429,9 +433,9 @@ def _layout(spec: LotSpec) -> Layout:
     for ya in sorted(stubs["west"], reverse=True):
         outline += [(x0, ya + w / 2), (0.0, ya + w / 2), (0.0, ya - w / 2), (x0, ya - w / 2)]
     dedup = [outline[0]]
-    for p in outline[1:]:
-        if math.dist(p, dedup[-1]) > 1e-9:
-            dedup.append(p)
+    for pt in outline[1:]:
+        if math.dist(pt, dedup[-1]) > 1e-9:
+            dedup.append(pt)
     if math.dist(dedup[0], dedup[-1]) < 1e-9:
         dedup.pop()
     boundary = _readonly(np.array(dedup))
