@@ -96,8 +96,10 @@ class SupervisorConfig:
 
     policy: Literal["paper", "smooth"] = "smooth"
     too_close_range: float = 1.5  # [m] paper: FC below this nearest range
-    emergency_range: float = 0.6  # [m] smooth: FC at once below this nearest range
-    exit_range: float = 1.0  # [m] smooth: leave FC only above this nearest range
+    # smooth: FC at once below this nearest range; below the 0.7 m gap between cars parked in
+    # neighbouring 2.5 m bays, so parking into a bay between two cars is not an emergency
+    emergency_range: float = 0.4  # [m]
+    exit_range: float = 0.6  # [m] smooth: leave FC only above this nearest range
     exit_cross_track: float = 1.0  # [m] smooth: leave FC only this close to the path
     min_dwell_nn: float = 0.5  # [s] smooth: minimum time in NN before a conflict switches
     min_dwell_fc: float = 1.5  # [s] smooth: minimum time in FC before handing back
