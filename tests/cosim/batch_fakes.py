@@ -85,3 +85,20 @@ def fake_run_to_dir(
     os.replace(tmp, out_dir)
     _log("end", out_dir)
     return summary
+
+
+def pure_pursuit_run_to_dir(
+    ref: str,
+    out_dir: Path,
+    *,
+    seed: int = 0,
+    policy: str = "smooth",
+    force: bool = False,
+    figures: bool = True,
+) -> dict[str, Any]:
+    """The real :func:`cosim.run_to_dir` with the pure-pursuit tracker (no NN weights needed)."""
+    from cosim.loop import RunConfig
+    from cosim.result import run_to_dir
+
+    config = RunConfig(seed=seed, policy=policy, tracker="pure-pursuit")
+    return run_to_dir(ref, out_dir, force=force, figures=figures, config=config)
