@@ -223,3 +223,13 @@ def test_random_scenarios_vary() -> None:
     assert any(s.traffic for s in scenarios) and any(s.leaving for s in scenarios)
     assert any(s.ego_start != s.lot.layout.entrance_pose for s in scenarios)
     assert len({s.occupied for s in scenarios}) == 20
+
+
+def test_example_in_docs_loads(tmp_path: Path) -> None:
+    doc = Path(__file__).parents[2] / "docs" / "scenarios.md"
+    block = doc.read_text().split("```toml\n", 1)[1].split("```", 1)[0]
+    p = tmp_path / "doc.toml"
+    p.write_text(block)
+    s = load_scenario(p)
+    assert s.name == "my_lot" and s.lot.bay_angle == pytest.approx(math.pi / 3)
+    assert s.traffic[0].route == ("in", "a0e", "ce0n", "out") and s.leaving[0].bay == "r1b5"
