@@ -42,7 +42,7 @@ CURVATURE_OFFSETS = (0.0, 2.0, 4.0)  # [m] curvature samples given to the NN, ah
 SPEED_OFFSETS = (0.0, 1.0, 2.0, 3.0, 4.5, 6.0, 8.0)  # [m] curvature look-ahead of the speed profile
 
 
-def _clip(a: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> FloatArray:
+def _clip(a: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> NDArray[Any]:
     """``np.clip`` without its per-call overhead (several microseconds on small arrays)."""
     return np.minimum(np.maximum(a, lo), hi)
 
