@@ -281,11 +281,4 @@ def test_compare_table_ratios() -> None:
 @pytest.mark.slow
 def test_killed_real_batch_continues(fakes: ModuleType, tmp_path: Path) -> None:
     """The same with real SUMO runs (cosim.run_to_dir in fresh spawned processes)."""
-    kill_midway_and_restart(
-        tmp_path,
-        "random:0-1",
-        "batch_fakes.pure_pursuit_run_to_dir",
-        fakes.pure_pursuit_run_to_dir,
-        1,
-        300.0,
-    )
+    kill_midway_and_restart(tmp_path, "random:0-1", "None", None, 1, 300.0)
