@@ -17,7 +17,8 @@ from sumo_net.geometry import LotGeometry
 from sumo_net.lot import EGO_LENGTH, EGO_WIDTH, LOT_SPEED, Bay, LotSpec
 from sumo_net.scenario import Scenario
 
-WARMUP = 2.0  # [s] SUMO time at which the ego starts (scenario t = 0); parked cars are parked
+WARMUP = 2.0  # [s] least SUMO time at which the ego starts (scenario t = 0)
+WARMUP_STEP = 0.1  # [s] step length for which `warmup_time` guarantees every car is parked
 PARKED_DURATION = 1.0e7  # [s] parked cars stay longer than any run
 JUNCTION_RADIUS = 1.0  # [m] netconvert corner radius (small: square car-park corners)
 NETCONVERT_TIMEOUT = 60.0  # [s]
@@ -34,6 +35,22 @@ class BuiltScenario:
     sumocfg_file: Path
     geometry: LotGeometry
     warmup: float = WARMUP  # [s] SUMO time of scenario t = 0; route departures are shifted by it
+
+
+def warmup_time(scenario: Scenario) -> float:
+    """SUMO time [s] by which every parked car is parked (step length <= 0.1 s).
+
+    With ``departPos="stop"`` SUMO inserts the cars of one lane one per step (measured: 17 steps
+    for 16 cars on one lane); the result leaves 5 steps spare and is at least `WARMUP`.
+    """
+    per_lane: dict[str, int] = {}
+    lay = scenario.lot.layout
+    by_id = {b.id: b for b in lay.bays}
+    for bid in scenario.occupied:
+        lane = by_id[bid].lane
+        per_lane[lane] = per_lane.get(lane, 0) + 1
+    steps = max(per_lane.values(), default=0) + 5
+    return max(WARMUP, math.ceil(steps * WARMUP_STEP * 2.0) / 2.0)
 
 
 def find_binary(name: str) -> str:
@@ -226,7 +243,8 @@ def build(scenario: Scenario, out_dir: str | os.PathLike[str]) -> BuiltScenario:
     add_file.write_text("\n".join([*lines, "</additional>", ""]))
 
     route_file = out / "lot.rou.xml"
-    route_file.write_text(_routes(scenario, geometry))
+    warmup = warmup_time(scenario)
+    route_file.write_text(_routes(scenario, geometry, warmup))
     cfg = out / "lot.sumocfg"
     cfg.write_text(
         "<configuration>\n"
@@ -251,6 +269,7 @@ def build(scenario: Scenario, out_dir: str | os.PathLike[str]) -> BuiltScenario:
         route_file=route_file,
         sumocfg_file=cfg,
         geometry=geometry,
+        warmup=warmup,
     )
 
 
@@ -263,7 +282,7 @@ def _check_route_in_net(net: object, route: tuple[str, ...], key: str) -> None:
             )
 
 
-def _routes(scenario: Scenario, geometry: LotGeometry) -> str:
+def _routes(scenario: Scenario, geometry: LotGeometry, warmup: float) -> str:
     veh = (
         f'length="{_a(EGO_LENGTH)}" width="{_a(EGO_WIDTH)}" minGap="1.0" sigma="0" '
         f'accel="1.5" decel="3.0" emergencyDecel="6.0" maxSpeed="{_a(3 * LOT_SPEED)}" '
@@ -291,7 +310,7 @@ def _routes(scenario: Scenario, geometry: LotGeometry) -> str:
             )
         )
     for car in scenario.traffic:
-        t = WARMUP + car.depart
+        t = warmup + car.depart
         entries.append(
             (
                 t,

@@ -108,7 +108,7 @@ def _draw(seed: int, rng: np.random.Generator) -> Scenario:
                 TrafficCar(
                     id=str(t),
                     route=r1 + r2[1:],
-                    depart=round(float(rng.uniform(0.0, 40.0)), 1),
+                    depart=round(float(rng.uniform(8.0, 40.0)), 1),  # not onto the ego
                     speed=round(float(rng.uniform(1.5, 4.0)), 2),
                 )
             )

@@ -95,7 +95,7 @@ def test_sumo_loads_files_without_errors_or_warnings(built_e2: BuiltScenario) ->
 def _check_parked(ls, built: BuiltScenario) -> float:
     """Step until every parked car is parked; check position/angle; return the time it took."""
     occupied = built.scenario.occupied
-    while ls.simulation.getTime() < WARMUP - 1e-9:
+    while ls.simulation.getTime() < built.warmup - 1e-9:
         ls.simulationStep()
         ids = [v for v in ls.vehicle.getIDList() if v.startswith("parked_")]
         if len(ids) == len(occupied) and all(ls.vehicle.isStoppedParking(v) for v in ids):
@@ -120,7 +120,7 @@ def _check_parked(ls, built: BuiltScenario) -> float:
 def test_e2_parked_cars_stand_at_their_bays(built_e2: BuiltScenario, libsumo_sim) -> None:
     ls = libsumo_sim(built_e2.sumocfg_file)
     t = _check_parked(ls, built_e2)
-    assert t < WARMUP
+    assert t < built_e2.warmup == WARMUP
     assert ls.parkingarea.getVehicleCount("pa_" + built_e2.scenario.occupied[0]) == 1
     for _ in range(100):  # nothing moves for 10 s
         ls.simulationStep()
@@ -128,6 +128,15 @@ def test_e2_parked_cars_stand_at_their_bays(built_e2: BuiltScenario, libsumo_sim
         assert ls.vehicle.getPosition(f"parked_{bid}") == pytest.approx(
             built_e2.geometry.bay(bid).space[:2]
         )
+
+
+def test_long_rows_are_parked_by_warmup(tmp_path: Path, libsumo_sim) -> None:
+    spec = LotSpec(rows=1, bays_per_row=40)
+    s = Scenario("t", spec, spec.layout.entrance_pose, "r0b0", spec.bay_ids[1:])
+    built = build(s, tmp_path)
+    assert built.warmup > WARMUP  # 39 cars on one lane need more than 2 s at 0.1 s steps
+    ls = libsumo_sim(built.sumocfg_file)
+    assert _check_parked(ls, built) < built.warmup
 
 
 def test_angled_random_lot_in_sumo(tmp_path: Path, libsumo_sim) -> None:
@@ -146,12 +155,12 @@ def test_traffic_car_departs_and_drives_at_its_speed(tmp_path: Path, libsumo_sim
     built = build(s, tmp_path)
     ls = libsumo_sim(built.sumocfg_file)
     seen: list[tuple[float, float, str]] = []
-    while ls.simulation.getTime() < WARMUP + 30.0:
+    while ls.simulation.getTime() < built.warmup + 30.0:
         ls.simulationStep()
         if "car_x" in ls.vehicle.getIDList():
             seen.append((ls.simulation.getTime(), ls.vehicle.getSpeed("car_x"),
                          ls.vehicle.getRoadID("car_x")))  # fmt: skip
-    assert seen[0][0] == pytest.approx(WARMUP + car.depart + 0.1, abs=0.11)
+    assert seen[0][0] == pytest.approx(built.warmup + car.depart + 0.1, abs=0.11)
     assert max(v for _, v, _ in seen) == pytest.approx(2.5, abs=0.01)
     roads = [r for _, _, r in seen if not r.startswith(":")]
     assert list(dict.fromkeys(roads)) == list(car.route[: len(dict.fromkeys(roads))])
