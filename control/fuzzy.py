@@ -100,29 +100,21 @@ def avoider_rules() -> list[Rule]:
 
     alike = Or(sides("medium", "medium"), sides("far", "far"))
     rules: list[Rule] = []
-    # --- way ahead blocked: turn toward the freer side
+    # --- way ahead blocked: turn toward the freer side, hard: the car needs room to get round
     table = {
         ("near", "near"): "straight",
         ("near", "medium"): "right",
         ("near", "far"): "right_hard",
         ("medium", "near"): "left",
-        ("medium", "far"): "right",
+        ("medium", "far"): "right_hard",
         ("far", "near"): "left_hard",
-        ("far", "medium"): "left",
+        ("far", "medium"): "left_hard",
     }
     for (left, right), steer in table.items():
         rules.append(Rule(And(blocked, sides(left, right)), {"steer": steer}))
-    # sides alike: toward the mark's side, pass on the right when the mark is dead ahead
-    for front, mild, hard in (("medium", "", ""), ("near", "_hard", "_hard")):
-        rules.append(
-            Rule(And(Is("front", front), alike, Is("bearing", "left")), {"steer": "left" + hard})
-        )
-        rules.append(
-            Rule(And(Is("front", front), alike, Is("bearing", "right")), {"steer": "right" + hard})
-        )
-        rules.append(
-            Rule(And(Is("front", front), alike, Is("bearing", "ahead")), {"steer": "right" + mild})
-        )
+    # sides alike: toward the mark's side; pass on the right when the mark is dead ahead
+    for bearing, steer in (("left", "left_hard"), ("ahead", "right_hard"), ("right", "right_hard")):
+        rules.append(Rule(And(blocked, alike, Is("bearing", bearing)), {"steer": steer}))
     # --- way ahead free: look for the mark, keep off a near side
     left_near, right_near = Is("left", "near"), Is("right", "near")
     rules += [
@@ -133,11 +125,19 @@ def avoider_rules() -> list[Rule]:
     sides_free = And(front_far, Not(left_near), Not(right_near))
     for bearing, steer in (("left", "left"), ("ahead", "straight"), ("right", "right")):
         rules.append(Rule(And(sides_free, Is("bearing", bearing)), {"steer": steer}))
-    # --- acceleration
+    # --- acceleration: stop before contact, otherwise keep rolling slowly so that the car can
+    # steer round the obstacle (a standing car cannot turn away)
+    contact, near = Is("front", "contact"), And(Is("front", "near"), Not(Is("front", "contact")))
+    slow, fast = Is("speed", "slow"), Is("speed", "fast")
+    cruising = And(Not(slow), Not(fast))
     rules += [
-        Rule(Is("front", "near"), {"accel": "brake"}),
-        Rule(And(Is("front", "medium"), Is("speed", "fast")), {"accel": "slow"}),
-        Rule(And(Is("front", "medium"), Not(Is("speed", "fast"))), {"accel": "hold"}),
+        Rule(contact, {"accel": "brake"}),
+        Rule(And(near, fast), {"accel": "brake"}),
+        Rule(And(near, cruising), {"accel": "slow"}),
+        Rule(And(near, slow), {"accel": "creep"}),
+        Rule(And(Is("front", "medium"), fast), {"accel": "slow"}),
+        Rule(And(Is("front", "medium"), cruising), {"accel": "hold"}),
+        Rule(And(Is("front", "medium"), slow), {"accel": "creep"}),
         Rule(And(front_far, Or(left_near, right_near)), {"accel": "hold"}),
         Rule(sides_free, {"accel": "go"}),
     ]
@@ -213,6 +213,7 @@ class FuzzyAvoider:
             )
         far_full = min(5.5, max_range)  # [m]
         distance: dict[str, MembershipSet] = {
+            "contact": Trapezoidal(0.0, 0.0, 0.3, 0.7),
             "near": Trapezoidal(0.0, 0.0, 1.0, 2.5),
             "medium": Triangular(1.0, 2.5, 5.0),
             "far": Trapezoidal(3.0, far_full, max_range, max_range),
@@ -241,7 +242,10 @@ class FuzzyAvoider:
                 0.0,
                 max_speed,
                 31,
-                {"fast": Trapezoidal(0.3 * max_speed, 0.7 * max_speed, max_speed, max_speed)},
+                {
+                    "slow": Trapezoidal(0.0, 0.0, 0.15 * max_speed, 0.35 * max_speed),
+                    "fast": Trapezoidal(0.35 * max_speed, 0.65 * max_speed, max_speed, max_speed),
+                },
             )
         )
         s = max_steer / 0.6
@@ -268,6 +272,7 @@ class FuzzyAvoider:
                 "brake": Triangular(-d, -d, -0.5 * d),
                 "slow": Triangular(-2.0 * d / 3.0, -d / 3.0, 0.0),
                 "hold": Triangular(-0.5 * min(a, d), 0.0, 0.5 * min(a, d)),
+                "creep": Triangular(0.0, 0.3 * a, 0.6 * a),
                 "go": Triangular(0.0, a, a),
             },
         )

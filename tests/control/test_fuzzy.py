@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from control import Command, ControlError
+from control import Command, ControlError, VehicleParams, VehicleState, footprint, step_vehicle
 from control.fuzzy import FuzzyAvoider, sector_ranges
 from control.mamdani import And, Expr, Is, LinguisticVariable, MamdaniEngine, Not, Or, Rule
+from control.sonar import SonarConfig, sonar_scan
 
 # 12 beams every 30 degrees, one straight ahead (the sonar's default layout), written out here
 ANGLES = np.deg2rad([-150, -120, -90, -60, -30, 0, 30, 60, 90, 120, 150, 180])
@@ -43,11 +44,17 @@ def test_sectors_from_beam_angles() -> None:
 
 
 def test_obstacle_ahead_left_steers_right_and_slows(avoider: FuzzyAvoider) -> None:
-    for speed in (0.5, 2.0):
+    for speed in (1.0, 2.0, 3.0):  # [m/s]
         cmd, fired = avoider.command(scan(d0=3.0, d30=2.0, d60=2.5), ANGLES, 0.0, speed)
         assert fired
-        assert cmd.steer < -0.2
+        assert cmd.steer < -0.3
         assert cmd.accel < -0.5
+    # at a crawl it keeps rolling gently (a standing car cannot steer away): only the "creep"
+    # set (triangle 0, 0.3, 0.6 m/s^2, centroid 0.3) fires for the acceleration
+    for speed in (0.0, 0.3):
+        cmd, _ = avoider.command(scan(d0=3.0, d30=2.0, d60=2.5), ANGLES, 0.0, speed)
+        assert cmd.steer < -0.3
+        assert cmd.accel == pytest.approx(0.3, abs=1e-12)
     # even when the mark is to the left, the obstacle wins
     cmd, _ = avoider.command(scan(d0=3.0, d30=1.5, d60=2.0), ANGLES, 0.5, 1.0)
     assert cmd.steer < -0.2
@@ -128,10 +135,10 @@ def test_avoider_validation(avoider: FuzzyAvoider) -> None:
 
 def test_golden_values_by_hand(avoider: FuzzyAvoider) -> None:
     """Cases whose centroids follow from one fully fired triangle each."""
-    # obstacle 0.5 m dead ahead, sides far, mark ahead, standing: only "front near, sides alike,
-    # mark ahead -> right_hard" (triangle -0.6, -0.6, -0.3: centroid -0.5) and "front near ->
-    # brake" (triangle -3, -3, -1.5: centroid -2.5) fire
-    cmd, fired = avoider.command(scan(d0=0.5), ANGLES, 0.0, 0.0)
+    # obstacle 0.2 m dead ahead, sides far, mark ahead, standing: only "front blocked, sides
+    # alike, mark ahead -> right_hard" (triangle -0.6, -0.6, -0.3: centroid -0.5) and "front in
+    # contact -> brake" (triangle -3, -3, -1.5: centroid -2.5) fire
+    cmd, fired = avoider.command(scan(d0=0.2), ANGLES, 0.0, 0.0)
     assert fired
     assert cmd.steer == pytest.approx(-0.5, abs=1e-12)
     assert cmd.accel == pytest.approx(-2.5, abs=1e-12)
@@ -192,3 +199,29 @@ def test_golden_table_against_skfuzzy(avoider: FuzzyAvoider) -> None:
         assert fired
         assert cmd.steer == pytest.approx(sim.output["steer"], abs=1e-6)
         assert cmd.accel == pytest.approx(sim.output["accel"], abs=1e-6)
+
+
+@pytest.mark.parametrize("offset", [-1.2, -0.6, 0.0, 0.6, 1.2])  # [m]
+def test_closed_loop_drives_round_a_blocking_car_back_to_the_mark(
+    avoider: FuzzyAvoider, offset: float
+) -> None:
+    """With the kinematic model and a 24-beam sonar the car gets round and reaches the mark."""
+    params = VehicleParams()
+    sonar = SonarConfig(n_beams=24, max_range=FAR)
+    # a car standing across the straight line to the mark, centre offset sideways by `offset`
+    other = footprint(VehicleState(x=9.0, y=offset, psi=0.0), params)[None]
+    mark = (30.0, 0.0)  # [m]
+    state = VehicleState(x=0.0, y=0.0, psi=0.0, v=2.0)
+    min_range, reached = math.inf, False
+    for _ in range(250):  # 25 s at 0.1 s
+        ranges = sonar_scan(state, params, other, np.zeros((0, 2, 2)), sonar, None)
+        min_range = min(min_range, float(ranges.min()))
+        bearing = math.atan2(mark[1] - state.y, mark[0] - state.x) - state.psi
+        cmd, fired = avoider.command(ranges, sonar.beam_angles, bearing, state.v)
+        assert fired
+        state = step_vehicle(state, cmd, 0.1, params)
+        if math.hypot(state.x - mark[0], state.y - mark[1]) < 1.5:
+            reached = True
+            break
+    assert reached, f"did not reach the mark, ended at ({state.x:.1f}, {state.y:.1f})"
+    assert min_range > 0.8  # [m] never closer than this to the other car
