@@ -164,3 +164,20 @@ def test_traffic_car_departs_and_drives_at_its_speed(tmp_path: Path, libsumo_sim
     assert max(v for _, v, _ in seen) == pytest.approx(2.5, abs=0.01)
     roads = [r for _, _, r in seen if not r.startswith(":")]
     assert list(dict.fromkeys(roads)) == list(car.route[: len(dict.fromkeys(roads))])
+
+
+def test_route_file_lets_cosim_add_the_ego(built_e1: BuiltScenario, libsumo_sim) -> None:
+    ls = libsumo_sim(built_e1.sumocfg_file)
+    while ls.simulation.getTime() < built_e1.warmup - 1e-9:
+        ls.simulationStep()
+    ls.vehicle.add("ego", "r_ego", typeID="ego")
+    start = built_e1.scenario.ego_start
+    reach = 2.7 + 0.9  # [m] rear axle to front bumper
+    fx, fy = start.x + reach * math.cos(start.psi), start.y + reach * math.sin(start.psi)
+    angle = (90.0 - math.degrees(start.psi)) % 360.0
+    for _ in range(3):
+        ls.vehicle.moveToXY("ego", "", -1, fx, fy, angle, keepRoute=2)
+        ls.simulationStep()
+    assert ls.vehicle.getPosition("ego") == pytest.approx((fx, fy), abs=1e-6)
+    assert ls.vehicle.getLength("ego") == pytest.approx(4.5)
+    assert ls.vehicle.getWidth("ego") == pytest.approx(1.8)
