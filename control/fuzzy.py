@@ -11,9 +11,13 @@ Inputs (all crisp, SI):
 Outputs: ``steer`` [rad] (positive turns left) and ``accel`` [m/s^2].
 
 The rule base does both tasks of the paper at once: while the way ahead is blocked (front not far)
-it turns toward the freer side (and, when both sides are alike, toward the mark, passing on the
-right when the mark is dead ahead) and slows down; when the way ahead is free it turns toward the
-mark while keeping off a near side, and accelerates. When no rule fires (only for invalid inputs
+it turns hard toward the freer side (and, when both sides are alike, toward the mark, passing on
+the right when the mark is dead ahead) and slows down to a crawl, but keeps creeping (a standing
+car cannot steer away) unless the front range is down to contact distance (< 0.7 m), where it
+brakes; when the way ahead is free it turns toward the mark while keeping off a near side, and
+accelerates. Sonar coverage matters: with 30 degrees between beams (12 around the car) a car
+straight ahead can slip between beams until it is too close; 15 degrees (24 around, or 13 over the
+front half) is what the closed-loop test uses. When no rule fires (only for invalid inputs
 with this rule base, e.g. a non-finite range or bearing) :meth:`FuzzyAvoider.command` returns an
 explicit brake with ``fired=False`` for the caller to log.
 """
