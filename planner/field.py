@@ -148,7 +148,7 @@ class Field:
 def _smooth_in_free(
     pts: NDArray[np.float64], grid: OccupancyGrid, free: NDArray[np.bool_], half: int = 3
 ) -> NDArray[np.float64]:
-    """Moving average over 2*half+1 points; a point keeps its old place if the new one is blocked."""
+    """Moving average over 2*half+1 points; a point stays put if its new place is blocked."""
     k = len(pts)
     c = np.cumsum(np.vstack([np.zeros((1, 2)), pts]), axis=0)
     lo = np.clip(np.arange(k) - half, 0, k)

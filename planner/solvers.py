@@ -314,10 +314,8 @@ def solve_peeled(
         sub_w = w[j0:j1, i0:i1]
         fixed = ~sub_deep
         # boundary values, scaled by exp(w_ref); only cells next to the deep set matter
-        near = np.zeros_like(sub_deep)
-        near[1:-1, 1:-1] = (
-            sub_deep[2:, 1:-1] | sub_deep[:-2, 1:-1] | sub_deep[1:-1, 2:] | sub_deep[1:-1, :-2]
-        )
+        pd = np.pad(sub_deep, 1)
+        near = pd[2:, 1:-1] | pd[:-2, 1:-1] | pd[1:-1, 2:] | pd[1:-1, :-2]
         sv = np.zeros(sub_deep.shape)
         b = near & fixed & np.isfinite(sub_w)
         sv[b] = np.exp(np.minimum(w_ref - sub_w[b], 700.0))
