@@ -22,6 +22,7 @@ explicit fallback.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -418,6 +419,14 @@ class MamdaniEngine:
 
         self._rule_slots = [visit(rule.antecedent) for rule in self.rules]
         self._program = program
+        # plain-float tables for the one-input fast path of evaluate_one
+        self._scalar_inputs = [
+            (name, var.universe.tolist(), var.mf.tolist()) for name, var in self.inputs.items()
+        ]
+        self._scalar_conseq = {
+            name: [(int(k), int(j)) for k, j in zip(*np.nonzero(mask), strict=True)]
+            for name, mask in self._conseq.items()
+        }
 
     @staticmethod
     def _check_term(
@@ -499,8 +508,50 @@ class MamdaniEngine:
         )
 
     def evaluate_one(self, **inputs: float) -> tuple[dict[str, float], bool]:
-        """Evaluate one crisp input set: (outputs as floats, fired)."""
-        res = self.evaluate(inputs)
+        """Evaluate one crisp input set: (outputs as floats, fired).
+
+        Same arithmetic as :meth:`evaluate`, with fuzzification and rules on plain floats
+        (several times faster for a single input).
+        """
+        if set(inputs) != set(self.inputs):
+            return self._one_via_batch(inputs)
+        mu: list[float] = []
+        for name, u, mf in self._scalar_inputs:
+            x = float(inputs[name])
+            if not math.isfinite(x):
+                return self._one_via_batch(inputs)
+            x = min(max(x, u[0]), u[-1])
+            i = min(bisect.bisect_right(u, x) - 1, len(u) - 2)
+            w = (x - u[i]) / (u[i + 1] - u[i])
+            mu.extend(row[i] + w * (row[i + 1] - row[i]) for row in mf)
+        values: list[float] = []
+        for kind, args in self._program:
+            if kind == "leaf":
+                values.append(mu[args[0]])
+            elif kind == "not":
+                values.append(1.0 - values[args[0]])
+            elif kind == "and":
+                values.append(min(values[a] for a in args))
+            else:
+                values.append(max(values[a] for a in args))
+        strengths = [values[k] for k in self._rule_slots]
+        outputs: dict[str, float] = {}
+        fired = True
+        for name, var in self.outputs.items():
+            cuts = np.zeros((1, len(var.terms)))
+            for k, j in self._scalar_conseq[name]:
+                cuts[0, j] = max(cuts[0, j], strengths[k])
+            if cuts.max() > self.firing_threshold:
+                outputs[name] = float(
+                    _defuzzify(var.universe, var.mf, cuts, self.defuzzification)[0]
+                )
+            else:
+                outputs[name] = math.nan
+                fired = False
+        return outputs, fired
+
+    def _one_via_batch(self, inputs: Mapping[str, ArrayLike]) -> tuple[dict[str, float], bool]:
+        res = self.evaluate(inputs)  # validates names; handles non-finite inputs
         return {k: float(v) for k, v in res.outputs.items()}, bool(res.fired)
 
 
@@ -520,11 +571,9 @@ def _split(
     """
     shape = np.broadcast_shapes(x0.shape, x1.shape, m0.shape[1:], m1.shape[1:], cuts.shape[1:])
     n_terms = m0.shape[0]
-    x0 = np.broadcast_to(x0, shape)
-    x1 = np.broadcast_to(x1, shape)
-    m0 = np.broadcast_to(m0, (n_terms, *shape))
-    m1 = np.broadcast_to(m1, (n_terms, *shape))
-    c = np.broadcast_to(cuts, (n_terms, *shape))
+    full = (n_terms, *shape)
+    x0, x1 = (a if a.shape == shape else np.broadcast_to(a, shape) for a in (x0, x1))
+    m0, m1, c = (a if a.shape == full else np.broadcast_to(a, full) for a in (m0, m1, cuts))
     dx = x1 - x0
     cross = (m0 >= c) != (m1 >= c)
     with np.errstate(divide="ignore", invalid="ignore"):
