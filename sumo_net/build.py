@@ -118,7 +118,6 @@ def run_netconvert(nod: Path, edg: Path, typ: Path, net: Path) -> None:
         "--no-turnarounds.except-deadend", "true",
         "--default.junctions.radius", _a(JUNCTION_RADIUS),
         "--junctions.corner-detail", "5",
-        "--no-internal-links", "false",
     ]  # fmt: skip
     try:
         proc = subprocess.run(

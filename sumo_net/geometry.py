@@ -120,7 +120,11 @@ def occupancy_mask(
     if not (isinstance(inflation, int | float) and 0.0 <= inflation <= 10.0):
         raise ScenarioError(f"inflation = {inflation!r} m; allowed 0..10 m")
     shape, origin = grid_shape(geometry.bounds, float(resolution))
-    occupied = ~rasterise(geometry.drivable, shape, origin, resolution)
+    drivable = rasterise(geometry.drivable, shape, origin, resolution)
+    # SUMO's lane shapes leave ~1 cm seams between neighbouring lanes of one edge; cell centres
+    # on such a seam would read as a wall across the aisle. Close gaps narrower than one cell.
+    drivable = ndimage.binary_closing(drivable, structure=np.ones((3, 3), bool), border_value=1)
+    occupied = ~drivable
     if obstacles is not None:
         obs = np.asarray(obstacles, dtype=float)
         if obs.ndim != 3 or obs.shape[1:] != (4, 2):
