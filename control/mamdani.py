@@ -383,6 +383,12 @@ class MamdaniEngine:
                 self._check_term(k, leaf.variable, leaf.term, self.inputs, "input")
             for var, term in rule.consequent.items():
                 self._check_term(k, var, term, self.outputs, "output")
+        unused = sorted(set(self.outputs) - {v for r in self.rules for v in r.consequent})
+        if unused:
+            raise ControlError(
+                f"output variables {unused} appear in no rule's consequent, so they could never "
+                "be computed; add rules for them or drop them"
+            )
         # consequent masks per output: (n_rules, n_terms), 1 where the rule sets that term
         self._conseq: dict[str, FloatArray] = {}
         for out_name, out_var in self.outputs.items():

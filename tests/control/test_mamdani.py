@@ -225,6 +225,14 @@ def test_firing_threshold_turns_weak_firing_into_no_fire() -> None:
         (lambda: make_engine(rules=[Rule(Is("a", "huge"), {"o": "s"})]), "no term 'huge'"),
         (lambda: make_engine(rules=[Rule(Is("a", "lo"), {"a": "lo"})]), "unknown output"),
         (lambda: make_engine(rules=[Rule(Is("a", "lo"), {"o": "xl"})]), "no term 'xl'"),
+        (
+            lambda: MamdaniEngine(
+                [LinguisticVariable("a", UA, SETS_A)],
+                [LinguisticVariable("o", UO, SETS_O), LinguisticVariable("p", UO, SETS_O)],
+                [Rule(Is("a", "lo"), {"o": "s"})],
+            ),
+            "appear in no rule",
+        ),
         (lambda: make_engine(method="median"), "defuzzification"),  # type: ignore[arg-type]
         (lambda: make_engine().evaluate({"a": 1.0}), "missing inputs"),
         (lambda: make_engine().evaluate({"a": 1.0, "b": 0.0, "c": 2.0}), "unknown inputs"),
