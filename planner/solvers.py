@@ -82,7 +82,7 @@ def solve_direct(problem: Problem) -> Solution:
     v = np.zeros(problem.unknown.shape)
     v[problem.goal] = 1.0
     if b.size:
-        lu = spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A")
+        lu = spla.splu(a.tocsc(), permc_spec="COLAMD")
         v[problem.unknown] = lu.solve(b)
     return Solution(v, "V", 1, True, 0.0)
 
@@ -157,7 +157,7 @@ def solve_log_newton(problem: Problem, tol: float, max_iter: int) -> Solution:
         jac = sp.csc_matrix(
             (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
         )
-        delta = spla.splu(jac, permc_spec="MMD_AT_PLUS_A").solve(-f)
+        delta = spla.splu(jac, permc_spec="COLAMD").solve(-f)
         w[jj, ii] = wc + delta
         change = float(np.abs(delta).max()) if n else 0.0
         if change < tol:
