@@ -22,6 +22,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench.lots import car_park, maze  # noqa: E402
 from planner import METHODS, Field, descent_success, solve_field  # noqa: E402
 
+HEADER = (
+    "| method | time [s] | GS time / time | iterations | descent success | max-abs err vs direct |"
+)
 RESOLUTIONS = {"200x120": 0.5, "400x240": 0.25, "1000x600": 0.1, "2000x1200": 0.05}  # [m]
 # predicted time grows like cells**p from the previous grid
 GROWTH = {"gauss-seidel": 2.0, "log-gauss-seidel": 2.0, "direct": 1.5, "log-newton": 1.6}
@@ -63,9 +66,7 @@ def run(sizes: list[str], methods: list[str], repeat: int, limit: float, seed: i
         print(
             f"\n## car park {size} ({RESOLUTIONS[size]} m), free {1 - lot.grid.occupied.mean():.0%}"
         )
-        print(
-            "| method | time [s] | GS time / time | iterations | descent success | max-abs err vs direct |"
-        )  # noqa: E501
+        print(HEADER)
         print("|---|---|---|---|---|---|")
         results: dict[str, tuple[Field, float]] = {}
         order = ["direct", "gauss-seidel"] + [
@@ -78,9 +79,8 @@ def run(sizes: list[str], methods: list[str], repeat: int, limit: float, seed: i
                 t_prev, c_prev = last[method]
                 predicted = t_prev * (cells / c_prev) ** GROWTH.get(method, 1.1)
                 if predicted > limit:
-                    print(
-                        f"| {method} | skipped (predicted {predicted:.0f} s > {limit:.0f} s) | | | | |"
-                    )  # noqa: E501
+                    why = f"skipped (predicted {predicted:.0f} s > {limit:.0f} s)"
+                    print(f"| {method} | {why} | | | | |")
                     rows.append(
                         {"grid": size, "method": method, "skipped": True, "predicted_s": predicted}
                     )  # noqa: E501
