@@ -177,7 +177,7 @@ def descent_success(field: Field) -> NDArray[np.bool_]:
 def _goal_cells(grid: OccupancyGrid, goal: tuple[float, float], radius: float) -> NDArray:
     ny, nx = grid.shape
     gx, gy = grid.cell_to_world(np.arange(nx)[None, :], np.arange(ny)[:, None])
-    return (gx - goal[0]) ** 2 + (gy - goal[1]) ** 2 <= radius**2
+    return np.asarray((gx - goal[0]) ** 2 + (gy - goal[1]) ** 2 <= radius**2)
 
 
 def solve_field(
@@ -228,7 +228,10 @@ def solve_field(
         )
     t0 = time.perf_counter()
     free = ~grid.occupied
-    goal_mask = _goal_cells(grid, (gx, gy), goal_radius) & free
+    if goal_radius > 0.0:
+        goal_mask = _goal_cells(grid, (gx, gy), goal_radius) & free
+    else:
+        goal_mask = np.zeros(grid.shape, dtype=bool)
     goal_mask[gj, gi] = True
     labels, _ = ndimage.label(free)
     reachable = labels == labels[gj, gi]

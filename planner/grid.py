@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from planner.errors import GridError
 
@@ -81,13 +82,13 @@ class OccupancyGrid:
             )
         return int(i), int(j)
 
-    def cell_to_world(self, i: float, j: float) -> tuple[float, float]:
+    def cell_to_world(self, i: ArrayLike, j: ArrayLike) -> tuple[Any, Any]:
         """World (x, y) [m] of the centre of cell (i, j) (arrays broadcast too)."""
         x = self.origin[0] + (np.asarray(i, dtype=float) + 0.5) * self.resolution
         y = self.origin[1] + (np.asarray(j, dtype=float) + 0.5) * self.resolution
         if np.ndim(x) == 0 and np.ndim(y) == 0:
             return float(x), float(y)
-        return x, y  # type: ignore[return-value]
+        return x, y
 
     def is_free(self, i: int, j: int) -> bool:
         """True if (i, j) is inside the grid and not occupied."""

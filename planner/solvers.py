@@ -102,12 +102,12 @@ def optimal_omega(shape: tuple[int, int]) -> float:
     return 2.0 / (1.0 + math.sqrt(1.0 - rho * rho))
 
 
-def solve_sor(problem: Problem, tol: float, max_iter: int, v0=None) -> Solution:
+def solve_sor(problem: Problem, tol: float, max_iter: int) -> Solution:
     """Red-black SOR on V with the optimal factor, stopped when the largest change < tol."""
-    v = np.zeros(problem.unknown.shape) if v0 is None else v0.copy()
-    v[problem.fixed] = 0.0
+    v = np.zeros(problem.unknown.shape)
     v[problem.goal] = 1.0
-    omega = optimal_omega((v.shape[0] - 2, v.shape[1] - 2))
+    ny, nx = problem.unknown.shape
+    omega = optimal_omega((ny - 2, nx - 2))
     its, change = K.sor_red_black(v, problem.fixed, omega, tol, max_iter)
     return Solution(v, "V", int(its), bool(change < tol), float(change))
 
@@ -165,9 +165,9 @@ def solve_log_newton(problem: Problem, tol: float, max_iter: int) -> Solution:
     return Solution(w, "W", its, bool(change < tol), change)
 
 
-def solve_log_gauss_seidel(problem: Problem, tol: float, max_iter: int, w0=None) -> Solution:
+def solve_log_gauss_seidel(problem: Problem, tol: float, max_iter: int) -> Solution:
     """Red-black Gauss-Seidel in log space from a subsolution (monotone, never underflows)."""
-    w = bfs_log_start(problem) if w0 is None else w0.copy()
+    w = bfs_log_start(problem)
     w[problem.goal] = 0.0
     w[~(problem.unknown | problem.goal)] = np.inf
     its, change = K.log_gauss_seidel(w, problem.fixed, tol, max_iter)
