@@ -32,6 +32,7 @@ from control.pursuit import (
     TrackState,
     _clip,
     to_car_frame,
+    wrap_angle,
 )
 from control.types import VehicleParams
 
@@ -41,6 +42,11 @@ FloatArray = NDArray[np.float64]
 
 LOOK_SCALE = 6.0  # [m] lookahead coordinates are divided by this
 DIST_CAP = 12.0  # [m] distance to the last mark is capped at this
+CURV_HALF = 1.0  # [m] curvature from the tangent change over +-CURV_HALF
+_QUERY = np.array(
+    [*LOOKAHEAD_OFFSETS, *(o + CURV_HALF for o in CURVATURE_OFFSETS)]
+    + [o - CURV_HALF for o in CURVATURE_OFFSETS]
+)
 
 FEATURE_NAMES: tuple[str, ...] = (
     "cross_track/2",
@@ -76,12 +82,14 @@ def features(
     d = _clip(ts.d_left, -2.0, DIST_CAP) / DIST_CAP
     out[:, 5] = d
     out[:, 6] = np.sqrt(np.maximum(d, 0.0))
-    look = ts.s[:, None] + np.array(LOOKAHEAD_OFFSETS)[None, :]
-    lx, ly = to_car_frame(*paths.points_at(look), x, y, psi)
     k = len(LOOKAHEAD_OFFSETS)
+    c = len(CURVATURE_OFFSETS)
+    q = ts.s[:, None] + _QUERY[None, :]  # lookahead points, then curvature +-1 m (one lookup)
+    px, py, hd = paths.sample(q)
+    lx, ly = to_car_frame(px[:, :k], py[:, :k], x, y, psi)
     out[:, 7 : 7 + 2 * k : 2] = lx / LOOK_SCALE
     out[:, 8 : 8 + 2 * k : 2] = ly / LOOK_SCALE
-    curv = paths.curvature_at(ts.s[:, None] + np.array(CURVATURE_OFFSETS)[None, :])
+    curv = wrap_angle(hd[:, k : k + c] - hd[:, k + c :]) / (2 * CURV_HALF)
     out[:, 7 + 2 * k :] = _clip(curv * params.min_turning_radius, -3.0, 3.0)
     return out
 

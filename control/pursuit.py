@@ -191,6 +191,17 @@ class PathBatch:
         d = self.seg_dir[rows, idx]
         return base[..., 0] + off * d[..., 0], base[..., 1] + off * d[..., 1]
 
+    def sample(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Points ``(x, y)`` and segment heading [rad] at arc lengths ``q`` (N, K), one lookup."""
+        idx = self._locate(q)
+        g = self._segdata[self._rows[:, None], idx]
+        off = q - g[..., 5]
+        return (
+            g[..., 0] + off * g[..., 2],
+            g[..., 1] + off * g[..., 3],
+            self.seg_psi[self._rows[:, None], idx],
+        )
+
     def curvature_at(self, q: FloatArray, half: float = 1.0) -> FloatArray:
         """Signed path curvature [1/m] at ``q`` (N, K), from the tangent change over ``2*half``."""
         k = q.shape[1]
