@@ -56,7 +56,9 @@ def timed(grid, goal, method: str, repeat: int, tol: float | None) -> tuple[Fiel
     return field, best
 
 
-def run(sizes: list[str], methods: list[str], repeat: int, limit: float, seed: int) -> list[dict]:
+def run(
+    sizes: list[str], methods: list[str], repeat: int, limit: float, limit_other: float, seed: int
+) -> list[dict]:
     """Benchmark rows (one per grid and method), printed as they come."""
     rows: list[dict] = []
     last: dict[str, tuple[float, int]] = {}
@@ -78,8 +80,9 @@ def run(sizes: list[str], methods: list[str], repeat: int, limit: float, seed: i
             if method in last:
                 t_prev, c_prev = last[method]
                 predicted = t_prev * (cells / c_prev) ** GROWTH.get(method, 1.1)
-                if predicted > limit:
-                    why = f"skipped (predicted {predicted:.0f} s > {limit:.0f} s)"
+                cap = limit if method in ("gauss-seidel", "direct") else limit_other
+                if predicted > cap:
+                    why = f"skipped (predicted {predicted:.0f} s > {cap:.0f} s)"
                     print(f"| {method} | {why} | | | | |")
                     rows.append(
                         {"grid": size, "method": method, "skipped": True, "predicted_s": predicted}
@@ -141,7 +144,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", nargs="+", choices=list(RESOLUTIONS), help="grids to run")
     ap.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
     ap.add_argument("--repeat", type=int, default=3, help="best of N for fast methods")
-    ap.add_argument("--limit", type=float, default=240.0, help="skip if predicted > s")
+    ap.add_argument("--limit", type=float, default=240.0, help="skip GS/direct if predicted > s")
+    ap.add_argument("--limit-other", type=float, default=60.0, help="same for other methods")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", type=Path, help="also write the rows as JSON here")
     args = ap.parse_args(argv)
@@ -150,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     warm = car_park(0.5, np.random.default_rng(0))
     for m in args.methods:
         solve_field(warm.grid, warm.goal, method=m, tol=1e-3 if "gauss" in m else None)
-    rows = run(sizes, args.methods, args.repeat, args.limit, args.seed)
+    rows = run(sizes, args.methods, args.repeat, args.limit, args.limit_other, args.seed)
     if not args.quick:
         rows += run_maze(args.repeat, 0)
     if args.json:

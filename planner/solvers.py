@@ -279,7 +279,9 @@ def solve_peeled(
 
     After the V solve every unknown cell must have a strictly lower 4-neighbour in W (then steepest
     descent reaches the goal from every cell, as a strictly decreasing walk ends only at the goal).
-    If some cells do not, the region where V is below ``floor`` (at least 10 x the largest V of a
+    If some cells do not, the V solve is continued to tol / 100, then tol / 1e4; if that is not
+    enough, the region
+    where V is below ``floor`` (at least 10 x the largest V of a
     defective cell) is solved again as its own Dirichlet problem scaled by 1/floor, with the
     boundary values of the level before, and so on until no such cell is left. An absolute
     tolerance cannot resolve V << tol; each peel level starts again at V ~ 1, so the relative
@@ -295,6 +297,15 @@ def solve_peeled(
     pos = problem.goal | (problem.unknown & (v > 0.0))
     w[pos] = -np.log(v[pos])
     bad = K.descent_defects(w, problem.unknown)
+    for k in (1, 2):  # cheap first: a few more iterations usually resolve the deepest cells
+        if not bad.any():
+            break
+        its, res = mg_pcg(v, problem.fixed, tol * 1e-2**k, min(max_iter, 25))
+        total_its += its
+        pos = problem.goal | (problem.unknown & (v > 0.0))
+        w[:] = np.inf
+        w[pos] = -np.log(v[pos])
+        bad = K.descent_defects(w, problem.unknown)
     if not bad.any():
         return Solution(w, "W", total_its, bool(converged), float(res))
     first = min(max(10.0 * float(v[bad].max()), floor), 1e-3)
