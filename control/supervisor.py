@@ -2,12 +2,15 @@
 
 Two policies, chosen by :class:`SupervisorConfig`:
 
-- ``"paper"``: the paper's hard switch. FC whenever a moving obstacle intersects the path, OR the
-  nearest sonar range is below ``too_close_range``, OR the marks are out of reach; NN otherwise.
-  No hysteresis, no blending, no rate limits: it chatters by design (the baseline).
+- ``"paper"``: the paper's hard switch. From NN to FC whenever a moving obstacle intersects the
+  path, OR the nearest sonar range is below ``too_close_range``, OR the marks are out of reach;
+  from FC back to NN as soon as no moving obstacle is on the path and the marks are in reach
+  again. No hysteresis, no dwell, no blending, no rate limits: it chatters by design (the
+  baseline).
 - ``"smooth"``: ours. Enter FC only for a real conflict (``conflict`` True, after the NN dwell) or
   an emergency (nearest range below ``emergency_range``, at once, ignoring dwell). Leave FC only
-  when there is no conflict, the nearest range is above ``exit_range``, the marks are in reach
+  when no conflict was predicted for ``conflict_clear_time``, the nearest range is above
+  ``exit_range``, the marks are in reach
   and the cross-track error is at most ``exit_cross_track`` (hysteresis: the exit condition is
   stricter than the entry condition), and not before ``min_dwell_fc``. The output is blended
   linearly from one controller to the other over ``blend_time`` (mode ``"blend"`` meanwhile) and
@@ -103,6 +106,9 @@ class SupervisorConfig:
     exit_cross_track: float = 1.0  # [m] smooth: leave FC only this close to the path
     min_dwell_nn: float = 0.5  # [s] smooth: minimum time in NN before a conflict switches
     min_dwell_fc: float = 1.5  # [s] smooth: minimum time in FC before handing back
+    # smooth: hand back only once no conflict was predicted for this long (trigger hysteresis: the
+    # prediction flickers while a slow car creeps across the path)
+    conflict_clear_time: float = 2.0  # [s]
     blend_time: float = 0.5  # [s] smooth: duration of the linear blend (0: hard switch)
     max_steer_rate: float = 1.0  # [rad/s] smooth: rate limit on the output steer
     max_jerk: float = 10.0  # [m/s^3] smooth: rate limit on the output acceleration
@@ -116,7 +122,7 @@ class SupervisorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ControlError(f"SupervisorConfig.{name} must be > 0 [m], got {value!r}")
-        for name in ("min_dwell_nn", "min_dwell_fc", "blend_time"):
+        for name in ("min_dwell_nn", "min_dwell_fc", "blend_time", "conflict_clear_time"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ControlError(f"SupervisorConfig.{name} must be >= 0 [s], got {value!r}")
@@ -146,6 +152,7 @@ class Supervisor:
         self._switch_time = -math.inf  # [s]
         self._blend = 0.0
         self._last: Command | None = None
+        self._last_conflict = -math.inf  # [s] time of the latest predicted conflict (smooth)
 
     @property
     def target(self) -> str:
@@ -165,15 +172,27 @@ class Supervisor:
     # ---- policies
 
     def _paper(self, s: Situation, nn: Command, fc: Command) -> tuple[Command, Decision]:
-        if s.conflict:
-            reason = "conflict"
-        elif s.nearest_range < self.config.too_close_range:
-            reason = "too_close"
+        # The paper: a moving obstacle on the path, getting too close to an obstacle, or losing
+        # the marks for a moment is "a dynamic obstacle" and hands control to the FC; the FC
+        # avoids and searches for the marks, and once the robot is back at the marks (and no
+        # moving obstacle is on the path) control goes back to the NN at once. Near parked cars
+        # this hands control back and forth every step: the chattering the paper reports.
+        if self._target == "NN":
+            if s.conflict:
+                reason = "conflict"
+            elif s.nearest_range < self.config.too_close_range:
+                reason = "too_close"
+            elif not s.marks_in_reach:
+                reason = "marks_lost"
+            else:
+                reason = "clear"
+            fc_on = reason != "clear"
+        elif s.conflict:
+            reason, fc_on = "conflict", True
         elif not s.marks_in_reach:
-            reason = "marks_lost"
+            reason, fc_on = "marks_lost", True
         else:
-            reason = "clear"
-        fc_on = reason != "clear"
+            reason, fc_on = "clear", False
         self._target = "FC" if fc_on else "NN"
         self._blend = 1.0 if fc_on else 0.0
         cmd = fc if fc_on else nn
@@ -190,6 +209,8 @@ class Supervisor:
         c = self.config
         in_mode = s.t - self._switch_time  # [s]
         emergency = s.nearest_range < c.emergency_range
+        if s.conflict:
+            self._last_conflict = s.t
         switched = False
         if self._target == "NN":
             if emergency:
@@ -208,6 +229,8 @@ class Supervisor:
                 reason = "emergency"
             elif s.conflict:
                 reason = "conflict"
+            elif s.t - self._last_conflict < c.conflict_clear_time - _EPS:
+                reason = "dwell"
             elif s.nearest_range <= c.exit_range:
                 reason = "too_close"
             elif not s.marks_in_reach:

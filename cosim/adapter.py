@@ -237,10 +237,10 @@ class SumoAdapter:
             steps += 1
 
     # -- reading -------------------------------------------------------------------------------
-    def traffic(self) -> Traffic:
-        """Every vehicle except the ego, with body centres and headings in our convention."""
+    def traffic(self, skip: set[str] | frozenset[str] = frozenset()) -> Traffic:
+        """Every vehicle but the ego (and ``skip``): body centres, headings in our convention."""
         api = self.api.vehicle
-        ids = tuple(v for v in api.getIDList() if v != EGO_ID)
+        ids = tuple(v for v in api.getIDList() if v != EGO_ID and v not in skip)
         n = len(ids)
         centres = np.empty((n, 2))
         headings = np.empty(n)

@@ -31,32 +31,21 @@ USER_ERRORS: tuple[type[Exception], ...] = (
 
 def _plan(args: argparse.Namespace) -> int:
     from cosim import plots
-    from cosim.loop import RunConfig, _straighten_entry, goal_pose
+    from cosim.loop import RunConfig, make_plan
     from cosim.result import ensure_writable
-    from planner import orientation_marks, solve_field
-    from sumo_net import build, occupancy_grid, parked_footprints, resolve_scenario
+    from sumo_net import build, parked_footprints, resolve_scenario
 
     out = Path(args.out)
     ensure_writable(out, args.force)
     scenario = resolve_scenario(args.scenario)
     config = RunConfig(resolution=args.resolution, planner_method=args.method)
-    params = config.vehicle
     out.mkdir(parents=True, exist_ok=True)
-    built = build(scenario, out / "sumo")
-    geometry = built.geometry
+    geometry = build(scenario, out / "sumo").geometry
     parked = parked_footprints(geometry, scenario.occupied)
-    grid = occupancy_grid(
-        geometry,
-        args.resolution,
-        obstacles=parked,
-        inflation=params.width / 2 + config.safety_margin,
-    )
-    bay = geometry.bay(scenario.goal_bay)
-    goal, heading = goal_pose(bay, params)
+    plan = make_plan(geometry, scenario, parked, config)
+    grid, field, path, marks = plan.grid, plan.field, plan.path, plan.marks
     start = (scenario.ego_start.x, scenario.ego_start.y)
-    field = solve_field(grid, goal=(float(goal[0]), float(goal[1])), method=args.method)
-    path = _straighten_entry(field.descend(start), bay, goal, heading, params)
-    marks = orientation_marks(path, spacing=config.mark_spacing)
+    goal = (float(plan.goal[0]), float(plan.goal[1]))
     figures = plots.plan_figures(
         out / "figures",
         geometry=geometry,
@@ -65,8 +54,9 @@ def _plan(args: argparse.Namespace) -> int:
         field=field,
         path=path,
         marks=marks,
+        field_path=plan.field_path,
         start=start,
-        goal=(float(goal[0]), float(goal[1])),
+        goal=goal,
         goal_bay=scenario.goal_bay,
     )
     info = {
@@ -78,6 +68,11 @@ def _plan(args: argparse.Namespace) -> int:
         "seconds": float(field.seconds),
         "path_length_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
         "marks": len(marks),
+        "field_path_length_m": float(
+            np.linalg.norm(np.diff(plan.field_path, axis=0), axis=1).sum()
+        ),
+        "planner_total_seconds": plan.seconds,
+        **plan.info,
         "figures": [str(p.relative_to(out)) for p in figures],
     }
     (out / "plan.json").write_text(json.dumps(info, indent=2) + "\n")
@@ -114,7 +109,6 @@ def _run(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     from control.train import TrainConfig, train
-
     from cosim import plots
 
     out = Path(args.out) if args.out else None

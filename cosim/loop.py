@@ -43,6 +43,7 @@ from cosim.geometry import (
     polygon_distances,
     polygon_segments_distance,
 )
+from cosim.pathing import refine
 from cosim.pullout import PullOut
 from planner import orientation_marks, solve_field
 from sumo_net import Bay, BuiltScenario, Scenario, build, occupancy_grid
@@ -65,7 +66,7 @@ class RunConfig:
     planner_method: str | None = None  # None: the planner's default
     safety_margin: float = 0.15  # [m] inflation beyond the ego's half-width (safety range)
     mark_spacing: float = 2.0  # [m] between orientation marks
-    horizon: float = 4.0  # [s] conflict prediction horizon
+    horizon: float = 6.0  # [s] conflict prediction horizon
     mark_reach: float = 4.0  # [m] a mark farther than this is "lost" (paper's trigger)
     mark_fov: float = math.radians(75.0)  # [rad] half-angle in which a mark is "seen"
     yield_time_gap: float = 2.0  # [s] background cars keep this far ahead of the ego (at speed)
@@ -75,7 +76,9 @@ class RunConfig:
     warmup_max: float = 30.0  # [s]
     gui: bool = False
     vehicle: VehicleParams = field(default_factory=VehicleParams)
-    sonar: SonarConfig = field(default_factory=SonarConfig)
+    # 24 beams (15 degrees apart): with 12, a car dead ahead can fall between two beams until it
+    # is too close for the avoider (measured in control's closed-loop tests)
+    sonar: SonarConfig = field(default_factory=lambda: SonarConfig(n_beams=24))
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -108,6 +111,8 @@ class Plan:
     path: np.ndarray  # (k, 2) [m]
     marks: np.ndarray  # (m, 3) x, y [m], heading [rad]
     seconds: float  # planner wall time [s]
+    field_path: np.ndarray  # (j, 2) the field's own steepest-descent path [m]
+    info: dict[str, Any]  # facts from path refinement (entry manoeuvre, margin)
 
 
 @dataclass
@@ -139,6 +144,7 @@ STEP_COLUMNS = (
     "mark_index",
     "cross_track_error",
     "nearest_sonar",
+    "nearest_wall_sonar",
     "clearance",
     "boundary_clearance",
     "conflict",
@@ -166,13 +172,10 @@ def goal_pose(bay: Bay, params: VehicleParams) -> tuple[np.ndarray, float]:
     return centre - params.rear_to_centre * np.array([math.cos(h), math.sin(h)]), h
 
 
-def make_plan(
-    built: BuiltScenario, scenario: Scenario, parked: np.ndarray, config: RunConfig
-) -> Plan:
+def make_plan(geometry: Any, scenario: Scenario, parked: np.ndarray, config: RunConfig) -> Plan:
     """Occupancy grid from the lot and the parked cars' rectangles, field, path and marks."""
     t0 = time.perf_counter()
     params = config.vehicle
-    geometry = built.geometry
     grid = occupancy_grid(
         geometry,
         config.resolution,
@@ -181,33 +184,15 @@ def make_plan(
     )
     bay = geometry.bay(scenario.goal_bay)
     goal, heading = goal_pose(bay, params)
-    start = np.array([scenario.ego_start.x, scenario.ego_start.y])
+    start = (scenario.ego_start.x, scenario.ego_start.y)
     fld = solve_field(grid, goal=(float(goal[0]), float(goal[1])), method=config.planner_method)
-    path = fld.descend((float(start[0]), float(start[1])))
-    path = _straighten_entry(path, bay, goal, heading, params)
+    field_path = fld.descend(start)
+    path, info = refine(
+        field_path, geometry, parked, ~grid.occupied, scenario.goal_bay, params, config.resolution
+    )
     marks = orientation_marks(path, spacing=config.mark_spacing)
     marks[-1, 2] = heading
-    return Plan(grid, fld, goal, path, marks, time.perf_counter() - t0)
-
-
-def _straighten_entry(
-    path: np.ndarray, bay: Bay, goal: np.ndarray, heading: float, params: VehicleParams
-) -> np.ndarray:
-    """Replace the part of the path inside the bay's approach with the straight bay axis.
-
-    The field's path enters a bay along the middle of the free space; a car must be aligned with
-    the bay axis before its front passes the neighbours, so the last ``wheelbase`` metres before the
-    goal run straight along the axis (what a driver does).
-    """
-    axis = np.array([math.cos(heading), math.sin(heading)])
-    lead = params.wheelbase  # [m] straight run before the rear-axle target
-    along = (path - goal) @ axis  # [m] signed distance along the bay axis (negative: before)
-    keep = along < -lead
-    if not keep.any():
-        return path
-    last = int(np.nonzero(keep)[0][-1])
-    straight = goal[None] + np.linspace(-lead, 0.0, 8)[:, None] * axis[None]
-    return np.vstack([path[: last + 1], straight])
+    return Plan(grid, fld, goal, path, marks, time.perf_counter() - t0, field_path, info)
 
 
 def run_scenario(
@@ -282,7 +267,7 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
         traffic = sim.traffic()
         timers["sumo"] += time.perf_counter() - t_s
 
-        plan = make_plan(built, scenario, traffic.rects[traffic.parked], config)
+        plan = make_plan(geometry, scenario, traffic.rects[traffic.parked], config)
         timers["planner"] += plan.seconds
         path = plan.path
 
@@ -305,13 +290,14 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
         nn_cmd = fc_cmd = cmd
         fired = True
         mark_index = 0
+        nearest_sonar = nearest_wall = config.sonar.max_range
         for k in range(n_steps):
             t = sim.time - t0
             # -- read SUMO -------------------------------------------------------------------
             t_s = time.perf_counter()
             for po in pullouts.values():
                 po.update(sim, t, footprint(state, params))
-            traffic = sim.traffic()
+            traffic = sim.traffic(skip={p.twin_id for p in pullouts.values() if p.hidden})
             timers["sumo"] += time.perf_counter() - t_s
 
             t_c = time.perf_counter()
@@ -339,7 +325,11 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
             progress, cte = path_progress(path, point, progress, window=80)
             conflict = False
             if k % config.steps_per_control == 0:
-                ranges = sonar_scan(state, params, rects, boundary_segments, config.sonar, rng)
+                # cars and walls scanned apart: the supervisor's "too close" looks at cars only
+                # (the lot boundary is mapped, and a parked ego's nose is 0.25 m from it)
+                car_ranges = sonar_scan(state, params, rects, None, config.sonar, rng)
+                wall_ranges = sonar_scan(state, params, None, boundary_segments, config.sonar, rng)
+                ranges = np.minimum(car_ranges, wall_ranges)
                 nn_cmd, mark_index, _done = tracker.command(state, plan.marks)
                 mark = plan.marks[min(mark_index, len(plan.marks) - 1)]
                 rel = mark[:2] - point
@@ -365,12 +355,13 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
                 situation = Situation(
                     t=t,
                     conflict=conflict,
-                    nearest_range=float(ranges.min()),
+                    nearest_range=float(car_ranges.min()),
                     marks_in_reach=in_reach,
                     cross_track_error=cte,
                 )
                 cmd, decision = supervisor.step(situation, nn_cmd, fc_cmd, config.control_period)
-                nearest_sonar = float(ranges.min())
+                nearest_sonar = float(car_ranges.min())
+                nearest_wall = float(wall_ranges.min())
             timers["controllers"] += time.perf_counter() - t_c
 
             centre = point + params.rear_to_centre * np.array(
@@ -396,6 +387,7 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
                     mark_index,
                     cte,
                     nearest_sonar,
+                    nearest_wall,
                     clearance,
                     boundary_clearance,
                     conflict,
@@ -447,8 +439,9 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
             sim.step()
             timers["sumo"] += time.perf_counter() - t_s
 
+    c = {name: i for i, name in enumerate(STEP_COLUMNS)}
     last = steps[-1]
-    modes = [s[9] for s in steps]
+    modes = [s[c["mode"]] for s in steps]
     acting = ["FC" if m != "NN" else "NN" for m in modes]
     switches = sum(1 for a, b in zip(acting, acting[1:], strict=False) if a != b)
     summary: dict[str, Any] = {
@@ -461,14 +454,14 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
         "steps": len(steps),
         "sim_time_s": round(len(steps) * dt, 6),
         "wall_time_s": time.perf_counter() - wall0,
-        "final_position_error_m": last[24],
-        "final_heading_error_rad": last[25],
+        "final_position_error_m": last[c["position_error"]],
+        "final_heading_error_rad": last[c["heading_error"]],
         "switches": switches,
         "fc_steps": sum(1 for m in modes if m != "NN"),
-        "min_clearance_m": min(s[15] for s in steps),
-        "min_boundary_clearance_m": min(s[16] for s in steps),
-        "conflict_steps": sum(1 for s in steps if s[17]),
-        "fc_fallback_steps": sum(1 for s in steps if not s[23]),
+        "min_clearance_m": min(s[c["clearance"]] for s in steps),
+        "min_boundary_clearance_m": min(s[c["boundary_clearance"]] for s in steps),
+        "conflict_steps": sum(1 for s in steps if s[c["conflict"]]),
+        "fc_fallback_steps": sum(1 for s in steps if not s[c["fc_fired"]]),
         "planner_method": plan.field.method,
         "planner_seconds": plan.seconds,
         "planner_iterations": int(plan.field.iterations),

@@ -76,6 +76,7 @@ def plan_figures(
     field: Any,
     path: np.ndarray,
     marks: np.ndarray,
+    field_path: np.ndarray,
     start: tuple[float, float],
     goal: tuple[float, float],
     goal_bay: str,
@@ -106,6 +107,7 @@ def plan_figures(
         vmax=1.2,
         interpolation="nearest",
     )
+    ax.plot(field_path[:, 0], field_path[:, 1], ":", color="w", lw=1.5, label="steepest descent")
     ax.plot(path[:, 0], path[:, 1], color="w", lw=2, label="path")
     ax.plot(marks[:, 0], marks[:, 1], "o", color="tab:red", ms=3.5, label="orientation marks")
     ax.plot(*goal, "*", color="yellow", ms=14)
@@ -158,7 +160,15 @@ def plan_figures(
 
     fig, ax = plt.subplots(figsize=(10, 6.5))
     _lot(ax, geometry, parked, goal_bay)
-    ax.plot(path[:, 0], path[:, 1], color="tab:blue", lw=2, label="path")
+    ax.plot(
+        field_path[:, 0],
+        field_path[:, 1],
+        ":",
+        color="tab:blue",
+        lw=1.2,
+        label="field's steepest descent",
+    )
+    ax.plot(path[:, 0], path[:, 1], color="tab:blue", lw=2, label="path (centred, bay entry)")
     ax.quiver(
         marks[:, 0],
         marks[:, 1],

@@ -33,6 +33,7 @@ class PullOut:
         self.phase = "parked"
         self.s = 0.0  # [m] arc length travelled along the curve
         self.wait = 0.0  # [s] paused on the lane
+        self.hidden = False  # True in the step the twin is inserted (its position is not real yet)
         self._curve = self._build_curve(geometry)
 
     def _build_curve(self, geometry: Any) -> np.ndarray:
@@ -85,6 +86,7 @@ class PullOut:
         """Advance the pull-out by one SUMO step at run time ``t`` [s]."""
         api = sim.api.vehicle
         dt = sim.step_length
+        self.hidden = False
         if self.phase == "parked":
             if t < self.car.leave_time:
                 return
@@ -95,6 +97,7 @@ class PullOut:
             api.add(self.twin_id, route_id, typeID=type_id, depart="now")
             api.setSpeedMode(self.twin_id, 0)
             self.phase = "reversing"
+            self.hidden = True  # SUMO shows the twin at its route's start until the next step
         if self.phase == "reversing":
             centre, heading = self._pose()
             ahead = centre - 0.8 * np.array([math.cos(heading), math.sin(heading)])

@@ -43,15 +43,26 @@ def mode_changes(decisions: list[Decision]) -> list[int]:
 
 def test_paper_policy_toggles_on_every_trigger() -> None:
     cmds, decisions = run(SupervisorConfig(policy="paper", too_close_range=1.5))
+    # NN -> FC on any trigger; FC -> NN as soon as no conflict and the marks are in reach, so a
+    # lasting "too close" (20, 21) alternates FC/NN every step
     expected_fc = {3: "too_close", 6: "marks_lost", 7: "marks_lost", 42: "too_close"}
     expected_fc |= {k: "conflict" for k in (*range(10, 20), 26, 27)}
-    expected_fc |= {20: "too_close", 21: "too_close", 37: "marks_lost", 38: "marks_lost"}
+    expected_fc |= {21: "too_close", 37: "marks_lost", 38: "marks_lost"}
     for k, (cmd, d) in enumerate(zip(cmds, decisions, strict=True)):
         if k in expected_fc:
             assert (d.mode, d.blend, d.reason, cmd) == ("FC", 1.0, expected_fc[k], FC_CMD), k
         else:
             assert (d.mode, d.blend, d.reason, cmd) == ("NN", 0.0, "clear", NN_CMD), k
-    assert mode_changes(decisions) == [3, 4, 6, 8, 10, 22, 26, 28, 37, 39, 42, 43]
+    assert mode_changes(decisions) == [3, 4, 6, 8, 10, 20, 21, 22, 26, 28, 37, 39, 42, 43]
+
+
+def test_paper_policy_chatters_while_too_close() -> None:
+    sup = Supervisor(SupervisorConfig(policy="paper", too_close_range=1.5))
+    modes = [
+        sup.step(Situation(k * DT, False, 0.8, True, 0.0), NN_CMD, FC_CMD, DT)[1].mode
+        for k in range(6)
+    ]
+    assert modes == ["FC", "NN", "FC", "NN", "FC", "NN"]
 
 
 # expected smooth decisions, written out by hand from the config below:
@@ -82,6 +93,7 @@ SMOOTH_CONFIG = SupervisorConfig(
     exit_range=1.0,
     min_dwell_nn=0.5,
     min_dwell_fc=1.0,
+    conflict_clear_time=0.0,
     blend_time=0.5,
     max_steer_rate=math.inf,
     max_jerk=math.inf,
@@ -125,6 +137,21 @@ def test_smooth_exit_needs_the_car_back_on_the_path() -> None:
         Situation(t=3.0, conflict=False, cross_track_error=0.5, **base), NN_CMD, FC_CMD, DT
     )
     assert (d.mode, d.reason) == ("blend", "clear")
+
+
+def test_smooth_holds_fc_until_no_conflict_for_the_clear_time() -> None:
+    config = SupervisorConfig(
+        policy="smooth", min_dwell_fc=0.0, conflict_clear_time=1.0, blend_time=0.0
+    )
+    sup = Supervisor(config)
+    flicker = [True, False, False, True, False] + [False] * 15  # conflict flickers, then ends
+    targets = []
+    for k, c in enumerate(flicker):
+        situation = Situation(k * DT, c, 5.0, True, 0.0)
+        _, d = sup.step(situation, NN_CMD, FC_CMD, DT)
+        targets.append(d.mode)
+    # last conflict at step 3 (0.3 s): FC until 1.0 s later, NN from step 13 (1.3 s) on
+    assert targets == ["FC"] * 13 + ["NN"] * 7
 
 
 def test_rate_limits_bound_the_output_change() -> None:
