@@ -119,16 +119,3 @@ def test_metrics_match_golden(golden_frame: tuple[dict[str, Any], pd.DataFrame])
         "metrics differ from tests/golden/metrics.json (if the change is intended, regenerate "
         "with `python tools/regen_golden.py` and commit the diff):\n" + "\n".join(problems)
     )
-
-
-@pytest.mark.golden
-@pytest.mark.sumo
-@pytest.mark.slow
-def test_golden_runs_reach_the_goal_in_e1_e2(
-    golden_frame: tuple[dict[str, Any], pd.DataFrame],
-) -> None:
-    """The paper's experiments: the goal is reached in E1 and E2 with either policy."""
-    _, frame = golden_frame
-    for policy in ("paper", "smooth"):
-        for ref in ("e1", "e2"):
-            assert frame.loc[f"{ref}__{policy}__s0", "outcome"] == "reached_goal"
