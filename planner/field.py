@@ -73,8 +73,27 @@ class Field:
     reachable: NDArray[np.bool_]
     goal_mask: NDArray[np.bool_]
 
+    def v(self) -> NDArray[np.float64]:
+        """V = 1 - U (goal 1, obstacles and unreachable cells 0); may underflow to 0 on mazes."""
+        p = self.potential
+        if self.transform == "U":
+            v = 1.0 - p
+        elif self.transform == "-V":
+            v = -p
+        else:
+            v = np.exp(-p)
+        return np.where(self.reachable, v, 0.0)
+
+    def u(self) -> NDArray[np.float64]:
+        """The paper's U = 1 - V (goal 0, obstacles 1), e.g. for plots; rounds to 1.0 far away."""
+        return 1.0 - self.v()
+
     def vector_field(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """F = -grad(potential) in world axes [1/m], (fx, fy) each (ny, nx); 0 at blocked cells."""
+        """F = -grad(potential) in world axes [1/m], (fx, fy) each (ny, nx); 0 at blocked cells.
+
+        Central differences, one-sided next to blocked cells. For the "-log V" transform this is
+        grad V / V: the same directions as -grad U, with magnitudes that do not vanish far away.
+        """
         pot = np.where(self.reachable, self.potential, np.nan)
         # one-sided differences next to blocked cells: replace blocked by the cell's own value
         h = self.grid.resolution

@@ -72,6 +72,8 @@ def test_every_method_agrees_with_scipy_direct(method, random_grid, helpers):
     ref = reference_v(occ, goal_cells)
     assert field.method == method and field.converged
     assert np.abs(field_v(field) - ref).max() < 1e-8
+    np.testing.assert_allclose(field.v(), field_v(field), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(field.u(), 1.0 - field.v(), rtol=0, atol=0)
     # potential lowest at the goal, highest at obstacles
     assert field.potential[8, 11] == field.potential[field.reachable].min()
     assert (field.potential[random_grid.occupied] >= field.potential.max()).all()
