@@ -71,7 +71,7 @@ def _plan(args: argparse.Namespace) -> int:
         "field_path_length_m": float(
             np.linalg.norm(np.diff(plan.field_path, axis=0), axis=1).sum()
         ),
-        "planner_total_seconds": plan.seconds,
+        "planner_total_seconds": plan.seconds,  # field + descent + refinement
         **plan.info,
         "figures": [str(p.relative_to(out)) for p in figures],
     }

@@ -43,9 +43,9 @@ from cosim.geometry import (
     polygon_distances,
     polygon_segments_distance,
 )
-from cosim.pathing import refine
+from cosim.pathing import PathRefiner
 from cosim.pullout import PullOut
-from planner import orientation_marks, solve_field
+from planner import PlannerError, orientation_marks, solve_field
 from sumo_net import Bay, BuiltScenario, Scenario, build, occupancy_grid
 
 POLICIES = ("paper", "smooth")
@@ -69,6 +69,7 @@ class RunConfig:
     horizon: float = 6.0  # [s] conflict prediction horizon
     mark_reach: float = 4.0  # [m] a mark farther than this is "lost" (paper's trigger)
     mark_fov: float = math.radians(75.0)  # [rad] half-angle in which a mark is "seen"
+    replan_on_handback: bool = True  # new path from the same field when FC hands back to NN
     yield_time_gap: float = 2.0  # [s] background cars keep this far ahead of the ego (at speed)
     goal_position_tol: float = 0.5  # [m] body centre to bay centre
     goal_heading_tol: float = math.radians(10.0)  # [rad]
@@ -101,18 +102,60 @@ class RunConfig:
         return round(self.control_period / self.step_length)
 
 
-@dataclass
 class Plan:
-    """What the planner produced for one run."""
+    """The field of one run and the current path and marks descended from it."""
 
-    grid: Any  # planner.OccupancyGrid
-    field: Any  # planner field
-    goal: np.ndarray  # (2,) rear-axle target [m]
-    path: np.ndarray  # (k, 2) [m]
-    marks: np.ndarray  # (m, 3) x, y [m], heading [rad]
-    seconds: float  # planner wall time [s]
-    field_path: np.ndarray  # (j, 2) the field's own steepest-descent path [m]
-    info: dict[str, Any]  # facts from path refinement (entry manoeuvre, margin)
+    def __init__(
+        self,
+        grid: Any,
+        field: Any,
+        goal: np.ndarray,
+        heading: float,
+        refiner: PathRefiner,
+        mark_spacing: float,
+    ) -> None:
+        self.grid = grid  # planner.OccupancyGrid (inflated)
+        self.field = field  # planner field, solved once per run
+        self.goal = goal  # (2,) rear-axle target [m]
+        self.heading = heading  # [rad] goal heading (bay axis)
+        self.refiner = refiner
+        self.mark_spacing = mark_spacing  # [m]
+        self.seconds = 0.0  # [s] planner wall time, replans included
+        self.replans = 0
+        self.field_path = np.zeros((0, 2))  # (j, 2) the field's steepest-descent path [m]
+        self.path = np.zeros((0, 2))  # (k, 2) drivable path [m]
+        self.marks = np.zeros((0, 3))  # (m, 3) x, y [m], heading [rad]
+        self.info: dict[str, Any] = {}
+        self.history: list[np.ndarray] = []  # every path this plan had, the first one first
+
+    def set_start(self, start: tuple[float, float]) -> None:
+        """Descend the field from ``start`` [m] and make the drivable path and marks from it."""
+        self.field_path = self.field.descend(start)
+        self.path, self.info = self.refiner(self.field_path)
+        self.marks = orientation_marks(self.path, spacing=self.mark_spacing)
+        self.marks[-1, 2] = self.heading
+        self.history.append(self.path)
+
+    def replan(self, start: tuple[float, float]) -> bool:
+        """New path from ``start`` on the same field; False (path kept) where none descends, or
+        where the new one lost the drivable bay entry the current one has (too close to the bay
+        to turn in forward from there)."""
+        t0 = time.perf_counter()
+        try:
+            field_path = self.field.descend(start)
+            path, info = self.refiner(field_path)
+        except PlannerError:
+            return False
+        finally:
+            self.seconds += time.perf_counter() - t0
+        if self.info.get("entry_manoeuvre") and not info.get("entry_manoeuvre"):
+            return False
+        self.field_path, self.path, self.info = field_path, path, info
+        self.marks = orientation_marks(path, spacing=self.mark_spacing)
+        self.marks[-1, 2] = self.heading
+        self.history.append(path)
+        self.replans += 1
+        return True
 
 
 @dataclass
@@ -184,15 +227,14 @@ def make_plan(geometry: Any, scenario: Scenario, parked: np.ndarray, config: Run
     )
     bay = geometry.bay(scenario.goal_bay)
     goal, heading = goal_pose(bay, params)
-    start = (scenario.ego_start.x, scenario.ego_start.y)
     fld = solve_field(grid, goal=(float(goal[0]), float(goal[1])), method=config.planner_method)
-    field_path = fld.descend(start)
-    path, info = refine(
-        field_path, geometry, parked, ~grid.occupied, scenario.goal_bay, params, config.resolution
+    refiner = PathRefiner(
+        geometry, parked, ~grid.occupied, scenario.goal_bay, params, config.resolution
     )
-    marks = orientation_marks(path, spacing=config.mark_spacing)
-    marks[-1, 2] = heading
-    return Plan(grid, fld, goal, path, marks, time.perf_counter() - t0, field_path, info)
+    plan = Plan(grid, fld, goal, heading, refiner, config.mark_spacing)
+    plan.set_start((scenario.ego_start.x, scenario.ego_start.y))
+    plan.seconds = time.perf_counter() - t0
+    return plan
 
 
 def run_scenario(
@@ -359,7 +401,15 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
                     marks_in_reach=in_reach,
                     cross_track_error=cte,
                 )
+                was = supervisor.target
                 cmd, decision = supervisor.step(situation, nn_cmd, fc_cmd, config.control_period)
+                if was == "FC" and supervisor.target == "NN" and config.replan_on_handback:
+                    # the avoider left the path: descend the same field again from here
+                    t_p = time.perf_counter()
+                    if plan.replan((state.x, state.y)):
+                        path, progress = plan.path, 0
+                    timers["planner"] += time.perf_counter() - t_p
+                    t_c -= time.perf_counter() - t_p
                 nearest_sonar = float(car_ranges.min())
                 nearest_wall = float(wall_ranges.min())
             timers["controllers"] += time.perf_counter() - t_c
@@ -465,6 +515,7 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
         "planner_method": plan.field.method,
         "planner_seconds": plan.seconds,
         "planner_iterations": int(plan.field.iterations),
+        "replans": plan.replans,
         "path_length_m": float(np.linalg.norm(np.diff(plan.path, axis=0), axis=1).sum()),
         "marks": len(plan.marks),
         "goal_bay": scenario.goal_bay,

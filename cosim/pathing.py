@@ -12,12 +12,14 @@ radius, so two steps follow the field (both beyond the paper):
 2. **Bay entry**: the last part is replaced by a drivable entry manoeuvre (straight along the
    aisle, one arc of radius R >= the car's minimum, straight into the bay): of a small family of
    such manoeuvres that keep the car's rectangle in the drivable area, the one with the largest
-   clearance to the parked cars, joined to the centred path by a cubic Hermite blend.
+   clearance to the parked cars. The field's path is cut where it starts bending towards the bay,
+   the manoeuvre appended, and the band relaxes the join with the manoeuvre held fixed.
 """
 
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 from scipy import ndimage
@@ -29,7 +31,7 @@ SPACING = 0.25  # [m] resampling step of refined paths
 TARGET_CLEARANCE = 3.2  # [m] the band pushes the path off obstacles closer than this
 BAND_ITERATIONS = 300
 APPROACH_RUN = 5.0  # [m] straight run along the aisle before the entry arc
-BLEND_LENGTH = 7.0  # [m] Hermite blend from the centred path onto the approach run
+BLEND_LENGTH = 8.0  # [m] Hermite blend from the centred path onto the approach run
 
 
 def resample(path: np.ndarray, spacing: float = SPACING) -> np.ndarray:
@@ -53,13 +55,16 @@ def centre_path(
     free: np.ndarray,
     target_clearance: float = TARGET_CLEARANCE,
     iterations: int = BAND_ITERATIONS,
+    fixed_tail: int = 0,
 ) -> np.ndarray:
     """Elastic-band centring of ``path`` (k, 2) in a clearance map [m] (ny, nx).
 
     ``free`` (ny, nx) is where the reference point may go (the inflated grid's free cells); a move
-    into a non-free cell is undone. The first and last points stay where they are.
+    into a non-free cell is undone. The first point and the last ``max(fixed_tail, 1)`` points stay
+    where they are (``path`` is then used as given, not resampled).
     """
-    p = resample(path)
+    p = path.copy() if fixed_tail else resample(path)
+    stop = len(p) - max(fixed_tail, 1)
     if len(p) < 3:
         return p
     gy, gx = np.gradient(clearance, resolution)
@@ -71,8 +76,8 @@ def centre_path(
         return ndimage.map_coordinates(field, [cj, ci], order=order, mode="nearest")
 
     for _ in range(iterations):
-        inner = p[1:-1]
-        smooth = 0.5 * (p[:-2] + p[2:]) - inner
+        inner = p[1:stop]
+        smooth = 0.5 * (p[: stop - 1] + p[2 : stop + 1]) - inner
         d = sample(clearance, inner)
         push = np.clip(target_clearance - d, 0.0, None)[:, None] * np.column_stack(
             [sample(gx, inner), sample(gy, inner)]
@@ -80,18 +85,8 @@ def centre_path(
         moved = inner + 0.4 * smooth + 0.15 * push
         ok = sample(free.astype(float), moved, order=0) > 0.5
         inner[ok] = moved[ok]
-        p[1:-1] = inner
+        p[1:stop] = inner
     return resample(p)
-
-
-def _hermite(p0: np.ndarray, t0: np.ndarray, p1: np.ndarray, t1: np.ndarray) -> np.ndarray:
-    """Cubic Hermite curve from p0 (tangent t0) to p1 (tangent t1), sampled at 0.1 m-ish."""
-    length = float(np.linalg.norm(p1 - p0))
-    n = max(int(length / 0.1), 4)
-    s = np.linspace(0.0, 1.0, n)[:, None]
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-    return h00 * p0 + h10 * length * t0 + h01 * p1 + h11 * length * t1
 
 
 def _outline(rects: np.ndarray, step: float = 0.1) -> np.ndarray:
@@ -190,56 +185,83 @@ def entry_tail(
     return np.vstack([best[1], goal[None]]), exact
 
 
-def refine(
-    field_path: np.ndarray,
-    geometry: object,
-    obstacles: np.ndarray,
-    inflated_free: np.ndarray,
-    bay_id: str,
-    params: VehicleParams,
-    resolution: float,
-) -> tuple[np.ndarray, dict[str, float | bool]]:
-    """Centre the field's path and give it a drivable bay entry; returns the path and facts."""
-    raw = occupancy_grid(geometry, resolution, obstacles=obstacles, inflation=0.0)  # type: ignore[arg-type]
-    clearance = ndimage.distance_transform_edt(~raw.occupied) * resolution
-    info: dict[str, float | bool] = {"entry_manoeuvre": False}
-    centred = centre_path(field_path, clearance, raw.origin, resolution, inflated_free)
-    # how the centred path arrives near the bay: heading over its last 4 m before the entry
-    bay = geometry.bay(bay_id)  # type: ignore[attr-defined]
-    d_entry = np.linalg.norm(centred - np.asarray(bay.entry), axis=1)
-    near = int(np.argmin(d_entry))
-    back = max(near - int(6.0 / SPACING), 0)
-    arrival = centred[near] - centred[back]
-    arrival_heading = math.atan2(arrival[1], arrival[0]) if np.any(arrival) else 0.0
-    drivable = ~occupancy_grid(geometry, resolution, obstacles=None, inflation=0.0).occupied  # type: ignore[arg-type]
-    found = entry_tail(
-        geometry,
-        bay_id,
-        obstacles,
-        clearance,
-        drivable,
-        raw.origin,
-        resolution,
-        params,
-        arrival_heading,
-    )
-    if found is None:
-        return centred, info
-    tail, margin = found
-    # join: last centred point at least BLEND_LENGTH before the tail's start, going towards it
-    start = tail[0]
-    d = np.linalg.norm(centred - start, axis=1)
-    k_near = int(np.argmin(d))
-    cut = k_near
-    while cut > 0 and np.linalg.norm(centred[cut] - start) < BLEND_LENGTH:
-        cut -= 1
-    if cut <= 0:
-        return centred, info
-    t0 = centred[cut] - centred[cut - 1]
-    t0 = t0 / np.linalg.norm(t0)
-    t1 = tail[1] - tail[0]
-    t1 = t1 / np.linalg.norm(t1)
-    blend = _hermite(centred[cut], t0, start, t1)
-    path = np.vstack([centred[:cut], blend[:-1], tail])
-    info.update({"entry_manoeuvre": True, "entry_clearance_m": margin})
-    return resample(path, 0.1), info
+class PathRefiner:
+    """Turns steepest-descent paths of one field into drivable paths (centring + bay entry).
+
+    Built once per plan; the clearance map, the drivable mask and the entry manoeuvre (per
+    approach direction) are computed once and reused when the co-simulation replans from a new
+    position on the same field.
+    """
+
+    def __init__(
+        self,
+        geometry: object,
+        obstacles: np.ndarray,
+        inflated_free: np.ndarray,
+        bay_id: str,
+        params: VehicleParams,
+        resolution: float,
+    ) -> None:
+        self.geometry = geometry
+        self.obstacles = obstacles
+        self.inflated_free = inflated_free
+        self.bay_id = bay_id
+        self.params = params
+        self.resolution = resolution
+        raw = occupancy_grid(geometry, resolution, obstacles=obstacles, inflation=0.0)  # type: ignore[arg-type]
+        self.origin = raw.origin
+        self.clearance = ndimage.distance_transform_edt(~raw.occupied) * resolution
+        self.drivable = ~occupancy_grid(
+            geometry, resolution, obstacles=None, inflation=0.0
+        ).occupied  # type: ignore[arg-type]
+        self._tails: dict[int, tuple[np.ndarray, float] | None] = {}
+
+    def _tail(self, arrival_heading: float) -> tuple[np.ndarray, float] | None:
+        bay = self.geometry.bay(self.bay_id)  # type: ignore[attr-defined]
+        row = np.asarray(bay.polygon[1]) - np.asarray(bay.polygon[0])
+        key = 1 if math.cos(math.atan2(row[1], row[0]) - arrival_heading) >= 0 else -1
+        if key not in self._tails:
+            self._tails[key] = entry_tail(
+                self.geometry,
+                self.bay_id,
+                self.obstacles,
+                self.clearance,
+                self.drivable,
+                self.origin,
+                self.resolution,
+                self.params,
+                arrival_heading,
+            )
+        return self._tails[key]
+
+    def __call__(self, field_path: np.ndarray) -> tuple[np.ndarray, dict[str, float | bool]]:
+        """Centre ``field_path`` and give it a drivable bay entry; the path and facts about it."""
+        info: dict[str, float | bool] = {"entry_manoeuvre": False}
+        centre = partial(
+            centre_path,
+            clearance=self.clearance,
+            origin=self.origin,
+            resolution=self.resolution,
+            free=self.inflated_free,
+        )
+        # how the field's path arrives near the bay: its heading over the 6 m before the entry
+        bay = self.geometry.bay(self.bay_id)  # type: ignore[attr-defined]
+        near = int(np.argmin(np.linalg.norm(field_path - np.asarray(bay.entry), axis=1)))
+        arrival = field_path[near] - field_path[max(near - int(6.0 / self.resolution), 0)]
+        arrival_heading = math.atan2(arrival[1], arrival[0]) if np.any(arrival) else 0.0
+        found = self._tail(arrival_heading)
+        if found is not None:
+            tail, margin = found
+            # keep the field's path up to BLEND_LENGTH before the tail's start (measured along the
+            # approach; after that the field's path already bends towards the bay), then the
+            # tail; the band relaxes the join while the tail stays fixed
+            a_dir = tail[1] - tail[0]
+            a_dir = a_dir / np.linalg.norm(a_dir)
+            before = np.nonzero((field_path - tail[0]) @ a_dir <= -BLEND_LENGTH)[0]
+            if len(before) and before[-1] > 0:
+                prefix = resample(field_path[: int(before[-1]) + 1])
+                fixed = resample(tail)
+                centred = centre(np.vstack([prefix, fixed]), fixed_tail=len(fixed))
+                info.update({"entry_manoeuvre": True, "entry_clearance_m": margin})
+                return centred, info
+        return centre(field_path), info

@@ -113,12 +113,15 @@ class PullOut:
                 self.phase = "waiting"
         elif self.phase == "waiting":
             self.wait += dt
-            if self.wait >= HANDOVER_PAUSE:
-                edge = api.getRoadID(self.twin_id)
+            edge = api.getRoadID(self.twin_id)
+            # hand over only on a normal edge: SUMO refuses a new route on a junction's
+            # internal edge (ids starting with ':')
+            if self.wait >= HANDOVER_PAUSE and edge and not edge.startswith(":"):
                 route = list(self.car.route)
                 if edge in route:
-                    route = route[route.index(edge) :]
-                api.setRoute(self.twin_id, route)
+                    api.setRoute(self.twin_id, route[route.index(edge) :])
+                else:  # mapped onto another edge than planned: let SUMO route to the last one
+                    api.changeTarget(self.twin_id, route[-1])
                 api.setSpeedMode(self.twin_id, 31)
                 api.setSpeed(self.twin_id, -1.0)
                 self.phase = "driving"
