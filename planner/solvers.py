@@ -13,6 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from planner import _kernels as K
 
@@ -280,11 +281,13 @@ def solve_peeled(
     After the V solve every unknown cell must have a strictly lower 4-neighbour in W (then steepest
     descent reaches the goal from every cell, as a strictly decreasing walk ends only at the goal).
     If some cells do not, the V solve is continued to tol / 100, then tol / 1e4; if that is not
-    enough, the region
-    where V is below ``floor`` (at least 10 x the largest V of a
-    defective cell) is solved again as its own Dirichlet problem scaled by 1/floor, with the
-    boundary values of the level before, and so on until no such cell is left. An absolute
-    tolerance cannot resolve V << tol; each peel level starts again at V ~ 1, so the relative
+    enough, each connected region where V is below ``floor`` (or 10 x the largest V of a
+    defective cell if that is more) is
+    solved again as its own Dirichlet problem in its bounding box, scaled so that its largest
+    boundary value is 1; cells that come out below ``floor`` go to the next round, until no cell
+    is left (accepting every cell without a defect instead was faster but its values were off by
+    up to 5 % in -log V). An absolute
+    tolerance cannot resolve V << tol; each round starts again at V ~ 1, so the relative
     error stays about tol / floor and nothing underflows (mazes: V < 1e-308 is fine).
     """
     shape = problem.unknown.shape
@@ -312,31 +315,33 @@ def solve_peeled(
     good = problem.goal | (problem.unknown & (v >= first))
     w[~good] = np.inf
     deep = problem.unknown & ~good
-    w_ref = -math.log(first) - (-math.log(floor))
-    log_floor = -math.log(floor)
-    levels = 0
-    while deep.any() and levels < max_levels:
-        levels += 1
-        w_ref += log_floor
-        jj, ii = np.nonzero(deep)
-        j0, j1 = int(jj.min()) - 1, int(jj.max()) + 2
-        i0, i1 = int(ii.min()) - 1, int(ii.max()) + 2
-        sub_deep = deep[j0:j1, i0:i1]
-        sub_w = w[j0:j1, i0:i1]
-        fixed = ~sub_deep
-        # boundary values, scaled by exp(w_ref); only cells next to the deep set matter
-        pd = np.pad(sub_deep, 1)
-        near = pd[2:, 1:-1] | pd[:-2, 1:-1] | pd[1:-1, 2:] | pd[1:-1, :-2]
-        sv = np.zeros(sub_deep.shape)
-        b = near & fixed & np.isfinite(sub_w)
-        sv[b] = np.exp(np.minimum(w_ref - sub_w[b], 700.0))
-        its, res = mg_pcg(sv, fixed, tol, max_iter)
-        total_its += its
-        converged = converged and res < tol
-        ok = sub_deep & (sv >= floor)
-        if levels == max_levels:  # give up resolving further: keep what is positive
-            ok = sub_deep & (sv > 0.0)
-        sub_w[ok] = w_ref - np.log(sv[ok])
-        deep[j0:j1, i0:i1] = sub_deep & ~ok
+    rounds = 0
+    while deep.any() and rounds < max_levels:
+        rounds += 1
+        last = rounds == max_levels
+        labels, _ = ndimage.label(deep)
+        new_deep = np.zeros_like(deep)
+        for k, (sj, si) in enumerate(ndimage.find_objects(labels), start=1):
+            # one connected deep region in its bounding box plus a ring (never the padding)
+            j0, j1, i0, i1 = sj.start - 1, sj.stop + 1, si.start - 1, si.stop + 1
+            sub_deep = labels[j0:j1, i0:i1] == k
+            sub_w = w[j0:j1, i0:i1]
+            fixed = ~sub_deep
+            pd = np.pad(sub_deep, 1)
+            near = pd[2:, 1:-1] | pd[:-2, 1:-1] | pd[1:-1, 2:] | pd[1:-1, :-2]
+            b = near & fixed & np.isfinite(sub_w)
+            if not b.any():
+                continue
+            # boundary values scaled so that the largest is 1
+            w_ref = float(sub_w[b].min())
+            sv = np.zeros(sub_deep.shape)
+            sv[b] = np.exp(w_ref - sub_w[b])
+            its, res = mg_pcg(sv, fixed, tol, max_iter)
+            total_its += its
+            converged = converged and res < tol
+            ok = sub_deep & ((sv > 0.0) if last else (sv >= floor))
+            sub_w[ok] = w_ref - np.log(sv[ok])
+            new_deep[j0:j1, i0:i1] |= sub_deep & ~ok
+        deep = new_deep
     bad = K.descent_defects(w, problem.unknown)
     return Solution(w, "W", total_its, bool(converged and not bad.any()), float(res))
