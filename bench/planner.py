@@ -57,13 +57,19 @@ def timed(grid, goal, method: str, repeat: int, tol: float | None) -> tuple[Fiel
 
 
 def run(
-    sizes: list[str], methods: list[str], repeat: int, limit: float, limit_other: float, seed: int
+    sizes: list[str],
+    methods: list[str],
+    repeat: int,
+    limit: float,
+    limit_other: float,
+    seed: int,
+    occupancy: float = 0.35,
 ) -> list[dict]:
     """Benchmark rows (one per grid and method), printed as they come."""
     rows: list[dict] = []
     last: dict[str, tuple[float, int]] = {}
     for size in sizes:
-        lot = car_park(RESOLUTIONS[size], np.random.default_rng(seed))
+        lot = car_park(RESOLUTIONS[size], np.random.default_rng(seed), occupancy=occupancy)
         cells = lot.grid.occupied.size
         print(
             f"\n## car park {size} ({RESOLUTIONS[size]} m), free {1 - lot.grid.occupied.mean():.0%}"
@@ -147,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--limit", type=float, default=240.0, help="skip GS/direct if predicted > s")
     ap.add_argument("--limit-other", type=float, default=60.0, help="same for other methods")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--occupancy", type=float, default=0.35, help="share of bays taken")
+    ap.add_argument("--no-maze", action="store_true", help="skip the maze")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON here")
     args = ap.parse_args(argv)
     sizes = args.sizes or (["200x120", "400x240"] if args.quick else list(RESOLUTIONS))
@@ -154,8 +162,10 @@ def main(argv: list[str] | None = None) -> int:
     warm = car_park(0.5, np.random.default_rng(0))
     for m in args.methods:
         solve_field(warm.grid, warm.goal, method=m, tol=1e-3 if "gauss" in m else None)
-    rows = run(sizes, args.methods, args.repeat, args.limit, args.limit_other, args.seed)
-    if not args.quick:
+    rows = run(
+        sizes, args.methods, args.repeat, args.limit, args.limit_other, args.seed, args.occupancy
+    )
+    if not (args.quick or args.no_maze):
         rows += run_maze(args.repeat, 0)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
