@@ -69,7 +69,10 @@ class RunConfig:
     horizon: float = 6.0  # [s] conflict prediction horizon
     mark_reach: float = 4.0  # [m] a mark farther than this is "lost" (paper's trigger)
     mark_fov: float = math.radians(75.0)  # [rad] half-angle in which a mark is "seen"
-    replan_on_handback: bool = True  # new path from the same field when FC hands back to NN
+    fc_max_speed: float = 1.5  # [m/s] the avoider's "fast": it creeps round obstacles
+    # new path from the same field when FC hands back to NN; None: ours (smooth) does, the
+    # paper's policy does not (the paper never recomputes)
+    replan_on_handback: bool | None = None
     yield_time_gap: float = 2.0  # [s] background cars keep this far ahead of the ego (at speed)
     goal_position_tol: float = 0.5  # [m] body centre to bay centre
     goal_heading_tol: float = math.radians(10.0)  # [rad]
@@ -95,6 +98,13 @@ class RunConfig:
                 f"control_period {self.control_period} s must be a whole multiple of the step "
                 f"length {self.step_length} s"
             )
+
+    @property
+    def replans(self) -> bool:
+        """Whether a hand-back from FC to NN replans (see ``replan_on_handback``)."""
+        if self.replan_on_handback is None:
+            return self.policy == "smooth"
+        return self.replan_on_handback
 
     @property
     def steps_per_control(self) -> int:
@@ -290,7 +300,7 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
 
     tracker: Any = NNTracker.load_default() if config.tracker == "nn" else PurePursuit()
     tracker.reset()
-    avoider = FuzzyAvoider.default()
+    avoider = FuzzyAvoider.default(max_speed=config.fc_max_speed)
     supervisor = Supervisor(SupervisorConfig(policy=config.policy))
     supervisor.reset()
     beam_angles = config.sonar.beam_angles
@@ -378,14 +388,19 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
                 bearing = wrap(math.atan2(rel[1], rel[0]) - state.psi)
                 fc_cmd, fired = avoider.command(ranges, beam_angles, bearing, state.v)
                 ahead = path[progress : progress + 120]
-                if moving.any() and len(ahead) > 1:
-                    radius = 0.5 * np.hypot(traffic.lengths[moving], traffic.widths[moving])
+                # a car behind the ego driving the same way is a follower: it yields to the
+                # ego (see _yield_to_ego), the ego does not avoid it
+                heading = np.array([math.cos(state.psi), math.sin(state.psi)])
+                follower = ((traffic.centres - point) @ heading < 0.0) & (vel @ heading > 0.0)
+                watched = moving & ~follower
+                if watched.any() and len(ahead) > 1:
+                    radius = 0.5 * np.hypot(traffic.lengths[watched], traffic.widths[watched])
                     flags = predict_path_conflict(
                         ahead,
                         state,
                         params,
-                        traffic.centres[moving],
-                        vel[moving],
+                        traffic.centres[watched],
+                        vel[watched],
                         radius,
                         config.horizon,
                         config.control_period,
@@ -403,7 +418,7 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
                 )
                 was = supervisor.target
                 cmd, decision = supervisor.step(situation, nn_cmd, fc_cmd, config.control_period)
-                if was == "FC" and supervisor.target == "NN" and config.replan_on_handback:
+                if was == "FC" and supervisor.target == "NN" and config.replans:
                     # the avoider left the path: descend the same field again from here
                     t_p = time.perf_counter()
                     if plan.replan((state.x, state.y)):

@@ -31,7 +31,8 @@ SPACING = 0.25  # [m] resampling step of refined paths
 TARGET_CLEARANCE = 3.2  # [m] the band pushes the path off obstacles closer than this
 BAND_ITERATIONS = 300
 APPROACH_RUN = 5.0  # [m] straight run along the aisle before the entry arc
-BLEND_LENGTH = 8.0  # [m] Hermite blend from the centred path onto the approach run
+APPROACH_BAND = 3.5  # [m] half-width of the strip along the approach line the cut may lie in
+BLEND_LENGTH = 8.0  # [m] the field path is cut this far before the approach run starts
 
 
 def resample(path: np.ndarray, spacing: float = SPACING) -> np.ndarray:
@@ -257,7 +258,11 @@ class PathRefiner:
             # tail; the band relaxes the join while the tail stays fixed
             a_dir = tail[1] - tail[0]
             a_dir = a_dir / np.linalg.norm(a_dir)
-            before = np.nonzero((field_path - tail[0]) @ a_dir <= -BLEND_LENGTH)[0]
+            rel = field_path - tail[0]
+            along = rel @ a_dir  # [m] along the approach, negative before the tail's start
+            lateral = rel @ np.array([-a_dir[1], a_dir[0]])  # [m] off the approach line
+            # the cut must lie in the approach aisle, not on an earlier leg of the route
+            before = np.nonzero((along <= -BLEND_LENGTH) & (np.abs(lateral) <= APPROACH_BAND))[0]
             if len(before) and before[-1] > 0:
                 prefix = resample(field_path[: int(before[-1]) + 1])
                 fixed = resample(tail)

@@ -71,6 +71,9 @@ def _lot(rng: np.random.Generator) -> LotSpec:
     )
 
 
+MIN_START_DISTANCE = 15.0  # [m] an aisle start at least this far from the goal bay's entry
+
+
 def _aisle_start(lot: LotSpec, rng: np.random.Generator) -> Pose:
     lay = lot.layout
     k = int(rng.integers(0, lot.n_aisles))
@@ -85,6 +88,9 @@ def _draw(seed: int, rng: np.random.Generator) -> Scenario:
     ids = lot.bay_ids
     goal = str(ids[int(rng.integers(0, len(ids)))])
     start = lay.entrance_pose if rng.random() < 0.6 else _aisle_start(lot, rng)
+    entry = analytic_geometry(lot).bay(goal).entry
+    if math.hypot(start.x - entry[0], start.y - entry[1]) < MIN_START_DISTANCE:
+        start = lay.entrance_pose  # too close to the goal to swing into the bay forward
     frac = float(rng.uniform(0.3, 0.9))
     cands = [b for b in ids if b != goal]
     n = int(round(frac * len(cands)))
