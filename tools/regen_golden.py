@@ -28,6 +28,7 @@ GOLDEN_SET: dict[str, Any] = {
     "seed": 0,
 }
 KEYS: tuple[str, ...] = ("outcome", *METRIC_DOCS)
+RUNS_PER_PROCESS = 4  # as in tests/cosim/test_regression.py
 
 
 def _clean(value: Any) -> Any:
@@ -42,7 +43,9 @@ def _clean(value: Any) -> Any:
 def golden_runs(out_dir: Path, workers: int = 2, progress: bool = False) -> dict[str, dict]:
     """Run the golden set into ``out_dir`` and return ``{run_id: {metric: value}}``."""
     specs = make_specs(GOLDEN_SET["scenarios"], GOLDEN_SET["policies"], GOLDEN_SET["seed"])
-    report = run_batch(specs, out_dir, workers=workers, progress=progress)
+    report = run_batch(
+        specs, out_dir, workers=workers, runs_per_process=RUNS_PER_PROCESS, progress=progress
+    )
     if report.failures:
         raise SystemExit("golden runs failed:\n" + "\n".join(report.failures))
     import pandas as pd

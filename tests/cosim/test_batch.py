@@ -281,7 +281,7 @@ def test_compare_table_ratios() -> None:
 @pytest.mark.slow
 def test_killed_real_batch_continues(fakes: ModuleType, tmp_path: Path) -> None:
     """The same with real SUMO runs (cosim.run_to_dir in fresh spawned processes)."""
-    kill_midway_and_restart(tmp_path, "random:0-1", "None", None, 1, 300.0)
+    kill_midway_and_restart(tmp_path, "random:2,random:0", "None", None, 1, 300.0)
 
 
 @pytest.mark.sumo
@@ -290,7 +290,7 @@ def test_dask_real_runs_reuse_one_worker_process(tmp_path: Path) -> None:
     """Two real SUMO runs one after the other in the same Dask worker process."""
     distributed = pytest.importorskip("distributed")
     out = tmp_path / "batch"
-    specs = make_specs(["e1"], ["paper", "smooth"])
+    specs = make_specs(["random:2"], ["paper", "smooth"])
     with distributed.LocalCluster(
         processes=True, n_workers=1, threads_per_worker=1, dashboard_address=None
     ) as cluster:

@@ -27,6 +27,9 @@ COUNTS = ("steps", "switches", "mode_changes", "spurious_switches", "steer_rever
 COUNT_TOL = 1
 RTOL = 1e-4
 ATOL = 1e-6
+# worker processes serve several runs (results are identical to fresh processes, and it saves
+# the per-process start-up: imports and JIT compilation); the same value as tools/regen_golden.py
+RUNS_PER_PROCESS = 4
 
 
 def compare_metrics(actual: dict[str, Any], golden: dict[str, Any]) -> list[str]:
@@ -97,7 +100,7 @@ def golden_frame(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, An
     s = doc["set"]
     specs = make_specs(s["scenarios"], s["policies"], s["seed"])
     out = tmp_path_factory.mktemp("golden")
-    report = run_batch(specs, out, workers=2, progress=False)
+    report = run_batch(specs, out, workers=2, runs_per_process=RUNS_PER_PROCESS, progress=False)
     assert report.failures == [], report.failures
     return doc, pd.read_parquet(out / "metrics.parquet").set_index("run_id")
 
