@@ -1,0 +1,152 @@
+"""E1 and E2 end to end in real SUMO (libsumo): the paper's experiments, both policies."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from control import VehicleParams, VehicleState
+from cosim import RunConfig, read_run, run_to_dir, simulate
+from cosim.adapter import SumoAdapter, from_sumo_pose
+from cosim.loop import STEP_COLUMNS
+from sumo_net import build, builtin_scenario
+
+pytestmark = pytest.mark.sumo
+
+MIN_CLEARANCE = 0.3  # [m] the issue's bound for the smooth policy
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """Each built-in with each policy, simulated once for the whole module."""
+    return {
+        (name, policy): simulate(name, RunConfig(seed=0, policy=policy))
+        for name in ("e1", "e2")
+        for policy in ("smooth", "paper")
+    }
+
+
+def acting(steps: pd.DataFrame) -> np.ndarray:
+    """The acting controller per step: NN, or FC (FC or a blend towards it)."""
+    return np.where(steps["mode"].astype(str) == "NN", "NN", "FC")
+
+
+def test_steps_have_the_documented_columns(runs):
+    steps = runs[("e1", "smooth")].steps
+    assert list(steps.columns) == list(STEP_COLUMNS)
+    assert steps["step"].tolist() == list(range(len(steps)))
+    np.testing.assert_allclose(np.diff(steps["t"]), 0.1, atol=1e-9)
+
+
+def test_e1_smooth_parks_without_the_fuzzy_controller(runs):
+    s = runs[("e1", "smooth")].summary
+    assert s["outcome"] == "reached_goal"
+    assert s["final_position_error_m"] <= 0.5
+    assert s["final_heading_error_rad"] <= math.radians(10)
+    assert s["min_clearance_m"] >= MIN_CLEARANCE
+    assert s["switches"] == 0 and s["fc_steps"] == 0
+
+
+def test_e2_smooth_avoids_the_crossing_car_and_hands_back(runs):
+    result = runs[("e2", "smooth")]
+    s, steps = result.summary, result.steps
+    assert s["outcome"] == "reached_goal"
+    assert s["min_clearance_m"] >= MIN_CLEARANCE
+    act = acting(steps)
+    takeovers = np.nonzero((act[1:] == "FC") & (act[:-1] == "NN"))[0] + 1
+    assert len(takeovers) >= 1
+    # every take-over happens because the leaving car really is on the path
+    assert steps["conflict"].to_numpy()[takeovers].all()
+    assert set(steps["reason"].to_numpy()[takeovers]) == {"conflict"}
+    # ... and the NN drives again at the end
+    assert act[-1] == "NN"
+    # the car that crossed is a real SUMO vehicle that moved during the run
+    moving = result.tracks[~result.tracks["parked"]]
+    assert moving["id"].str.startswith("leave_").any()
+
+
+@pytest.mark.parametrize("name", ["e1", "e2"])
+def test_paper_policy_runs_to_the_end_and_chatters(runs, name):
+    paper, smooth = runs[(name, "paper")].summary, runs[(name, "smooth")].summary
+    assert paper["outcome"] in ("reached_goal", "timeout")  # no collision
+    assert paper["switches"] > smooth["switches"] + 10
+    reasons = set(runs[(name, "paper")].steps["reason"])
+    assert "too_close" in reasons  # its over-eager trigger: close to a parked car
+
+
+def test_same_seed_gives_identical_steps(runs, tmp_path):
+    again = simulate("e2", RunConfig(seed=0, policy="smooth"))
+    pd.testing.assert_frame_equal(again.steps, runs[("e2", "smooth")].steps)
+    pd.testing.assert_frame_equal(again.tracks, runs[("e2", "smooth")].tracks)
+
+
+def test_run_folder_round_trip_and_refusal(tmp_path):
+    out = tmp_path / "run"
+    summary = run_to_dir("e1", out, seed=0, policy="smooth", figures=False)
+    for name in ("steps.parquet", "tracks.parquet", "summary.json", "plan.npz"):
+        assert (out / name).is_file()
+    back = read_run(out)
+    assert back.summary == json.loads((out / "summary.json").read_text())
+    assert back.summary["outcome"] == summary["outcome"]
+    assert len(back.steps) == summary["steps"]
+    # a second run into the same folder is refused and leaves the first untouched
+    before = (out / "steps.parquet").read_bytes()
+    cli = [sys.executable, "-m", "cosim", "run", "e1", "--out", str(out), "--no-figures"]
+    proc = subprocess.run(cli, capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "not empty" in proc.stderr and "Traceback" not in proc.stderr
+    assert (out / "steps.parquet").read_bytes() == before
+    # a failing run with --force (bad scenario file) does not destroy the finished one either
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        'name = "bad"\n[lot]\nrows = 0\nbays_per_row = 10\n'
+        '[ego]\nstart = "entrance"\ngoal_bay = "r0b0"\n'
+    )
+    cli = [sys.executable, "-m", "cosim", "run", str(bad), "--out", str(out), "--force"]
+    proc = subprocess.run(cli, capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "lot.rows" in proc.stderr
+    assert (out / "steps.parquet").read_bytes() == before
+
+
+def test_cli_run_writes_figures(tmp_path):
+    out = tmp_path / "e1"
+    proc = subprocess.run(
+        [sys.executable, "-m", "cosim", "run", "e1", "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "reached_goal" in proc.stdout
+    for name in ("navigation.png", "controls.png"):
+        assert (out / "figures" / name).stat().st_size > 10_000
+
+
+def test_adapter_places_the_ego_where_our_state_says(tmp_path):
+    scenario = builtin_scenario("e1")
+    built = build(scenario, tmp_path)
+    params = VehicleParams()
+    with SumoAdapter(built.sumocfg_file, seed=0) as sim:
+        sim.warm_up({f"parked_{b}" for b in scenario.occupied})
+        state = VehicleState(20.0, 24.75, 0.3, 1.0, 0.0)
+        sim.add_ego(state, "a1e")
+        for k in range(5):  # off-lane poses too; moveToXY in every step
+            state = VehicleState(20.0 + k, 24.75 + 0.2 * k, 0.3 - 0.5 * k, 1.0, 0.0)
+            sim.place_ego(state)
+            sim.step()
+            x, y, psi = sim.ego_pose()
+            assert (x, y) == pytest.approx((state.x, state.y), abs=1e-6)
+            assert math.cos(psi - state.psi) == pytest.approx(1.0, abs=1e-9)
+        fx, fy = sim.api.vehicle.getPosition("ego")
+        assert from_sumo_pose(fx, fy, sim.api.vehicle.getAngle("ego"), params)[0] == pytest.approx(
+            state.x, abs=1e-6
+        )
+        traffic = sim.traffic()
+        assert "ego" not in traffic.ids
+        assert traffic.parked.all() and len(traffic) == len(scenario.occupied)
