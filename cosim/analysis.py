@@ -50,6 +50,13 @@ REQUIRED_COLUMNS: tuple[str, ...] = (
 )
 STEER_RATE_EPS = 0.05  # [rad/s] steering rates up to this are ignored when counting reversals
 SUCCESS = "reached_goal"
+#: copied from the run summary into each row, after the metrics (not compared with golden values)
+SUMMARY_KEYS: tuple[str, ...] = (
+    "final_position_error_m",
+    "final_heading_error_rad",
+    "collided_with",
+    "wall_time_s",
+)
 
 #: metric name -> (unit, formula / definition). The README table is generated from this.
 METRIC_DOCS: dict[str, tuple[str, str]] = {
@@ -229,6 +236,7 @@ def run_metrics(
             "min_clearance_m": float(np.nanmin(steps["clearance"].to_numpy(dtype=float))),
         }
     )
+    out.update({k: summary[k] for k in SUMMARY_KEYS if k in summary})
     return out
 
 

@@ -58,14 +58,16 @@ def _print_frame(frame: pd.DataFrame) -> None:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from cosim.analysis import expand_run_dirs, metrics_frame
+    from cosim.analysis import expand_run_dirs, metrics_frame, policy_summary
 
     dirs = expand_run_dirs(Path(p) for p in args.run_dirs)
     if not dirs:
         raise CosimError(f"no run folder found in {args.run_dirs}; give run or batch folders")
     frame = metrics_frame(dirs)
-    # few runs: one column per run reads better than a very wide row
-    _print_frame(frame.set_index("run_id").T if len(frame) <= 6 else frame)
+    if args.summary:
+        _print_frame(policy_summary(frame).T)
+    else:  # few runs: one column per run reads better than a very wide row
+        _print_frame(frame.set_index("run_id").T if len(frame) <= 6 else frame)
     if args.csv:
         frame.to_csv(args.csv, index=False)
         print(f"metrics of {len(frame)} runs → {args.csv}")
@@ -161,6 +163,9 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser("analyze", help="switching and chattering metrics of run folders")
     p.add_argument("run_dirs", nargs="+", help="run folders, or batch folders (their runs/)")
     p.add_argument("--csv", default=None, help="also write the metrics table to this CSV file")
+    p.add_argument(
+        "--summary", action="store_true", help="print per-policy rates and means instead"
+    )
     p.set_defaults(func=_analyze)
 
     p = subparsers.add_parser("compare", help="run the paper and smooth policies side by side")

@@ -151,6 +151,12 @@ def test_spurious_edges(
     assert (m["switches"], m["spurious_switches"]) == (switches, spurious)
 
 
+def test_summary_values_are_copied() -> None:
+    steps = make_steps(t=[0.0, 0.1], mode=["NN", "NN"])
+    m = run_metrics(steps, {**SUMMARY, "final_position_error_m": 0.25, "planner_seconds": 9.0})
+    assert m["final_position_error_m"] == 0.25 and "planner_seconds" not in m
+
+
 def test_no_switch_gives_nan_switch_jumps() -> None:
     m = run_metrics(make_steps(t=[0.0, 0.1, 0.2], mode=["NN"] * 3, steer=[0, 0.2, 0.1]), SUMMARY)
     assert math.isnan(m["steer_switch_jump_rad"]) and math.isnan(m["accel_switch_jump_mps2"])

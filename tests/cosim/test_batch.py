@@ -259,6 +259,9 @@ def test_cli_batch_analyze_on_finished_runs(
     text = capsys.readouterr().out
     assert "random-1__paper__s0" in text and "steer_reversals_per_s" in text
     assert len(pd.read_csv(csv)) == 4
+    assert main(["analyze", str(out), "--summary"]) == 0
+    text = capsys.readouterr().out
+    assert "success_rate" in text and "mean_steer_reversals_per_s" in text
     assert main(["analyze", str(tmp_path / "nothing")]) == 2
     assert "not a finished run folder" in capsys.readouterr().err
     assert main(["batch", "--scenarios", "e1", "--policy", "fast", "--out", str(out)]) == 2
