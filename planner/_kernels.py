@@ -89,23 +89,6 @@ def log_gauss_seidel(w, fixed, tol, max_iter):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def ascent_defects(v, free):  # pragma: no cover - compiled
-    """Count free cells (not fixed) with no strictly larger 4-neighbour in v (or v <= 0)."""
-    ny, nx = v.shape
-    bad = 0
-    for j in range(1, ny - 1):
-        for i in range(1, nx - 1):
-            if not free[j, i]:
-                continue
-            c = v[j, i]
-            if not (c > 0.0) or not (
-                v[j, i + 1] > c or v[j, i - 1] > c or v[j + 1, i] > c or v[j - 1, i] > c
-            ):
-                bad += 1
-    return bad
-
-
-@njit(cache=True)
 def descend_cells(pot, blocked, si, sj, goal, max_steps):  # pragma: no cover - compiled
     """Steepest descent on pot over 8 neighbours, strictly decreasing, no corner cutting.
 
@@ -362,50 +345,6 @@ def cg_direction(p, z, beta):  # pragma: no cover - compiled
     for j in range(ny):
         for i in range(nx):
             p[j, i] = z[j, i] + beta * p[j, i]
-
-
-@njit(cache=True)
-def restrict_bilinear(r, fixed_c, out, scale):  # pragma: no cover - compiled
-    """Coarse rhs = scale * (transpose of bilinear cell-centred interpolation) applied to r."""
-    nyc, nxc = out.shape
-    ny, nx = r.shape
-    out[:, :] = 0.0
-    for j in range(1, ny - 1):
-        jc = (j + 1) // 2
-        jn = jc - 1 if (j & 1) == 1 else jc + 1
-        for i in range(1, nx - 1):
-            v = r[j, i]
-            if v == 0.0:
-                continue
-            ic = (i + 1) // 2
-            inn = ic - 1 if (i & 1) == 1 else ic + 1
-            out[jc, ic] += 0.5625 * v
-            out[jc, inn] += 0.1875 * v
-            out[jn, ic] += 0.1875 * v
-            out[jn, inn] += 0.0625 * v
-    for jc in range(nyc):
-        for ic in range(nxc):
-            if fixed_c[jc, ic]:
-                out[jc, ic] = 0.0
-            else:
-                out[jc, ic] *= scale
-
-
-@njit(cache=True)
-def prolong_bilinear_add(x, e_c, fixed):  # pragma: no cover - compiled
-    """x += bilinear cell-centred interpolation of e_c (0 on fixed coarse cells)."""
-    ny, nx = x.shape
-    for j in range(1, ny - 1):
-        jc = (j + 1) // 2
-        jn = jc - 1 if (j & 1) == 1 else jc + 1
-        for i in range(1, nx - 1):
-            if fixed[j, i]:
-                continue
-            ic = (i + 1) // 2
-            inn = ic - 1 if (i & 1) == 1 else ic + 1
-            x[j, i] += (
-                0.5625 * e_c[jc, ic] + 0.1875 * (e_c[jc, inn] + e_c[jn, ic]) + 0.0625 * e_c[jn, inn]
-            )
 
 
 @njit(cache=True)

@@ -313,6 +313,7 @@ def solve_peeled(
         return Solution(w, "W", total_its, bool(converged), float(res))
     first = min(max(10.0 * float(v[bad].max()), floor), 1e-3)
     good = problem.goal | (problem.unknown & (v >= first))
+    est = w.copy()  # estimates of W below the floor: the warm start of the next round
     w[~good] = np.inf
     deep = problem.unknown & ~good
     rounds = 0
@@ -336,11 +337,16 @@ def solve_peeled(
             w_ref = float(sub_w[b].min())
             sv = np.zeros(sub_deep.shape)
             sv[b] = np.exp(w_ref - sub_w[b])
+            sub_est = est[j0:j1, i0:i1]
+            warm = sub_deep & np.isfinite(sub_est)
+            sv[warm] = np.exp(np.minimum(w_ref - sub_est[warm], 0.0))
             its, res = mg_pcg(sv, fixed, tol, max_iter)
             total_its += its
             converged = converged and res < tol
             ok = sub_deep & ((sv > 0.0) if last else (sv >= floor))
             sub_w[ok] = w_ref - np.log(sv[ok])
+            positive = sub_deep & (sv > 0.0)
+            sub_est[positive] = w_ref - np.log(sv[positive])
             new_deep[j0:j1, i0:i1] |= sub_deep & ~ok
         deep = new_deep
     bad = K.descent_defects(w, problem.unknown)
