@@ -146,9 +146,13 @@ def _batch(args: argparse.Namespace) -> int:
         f"failed before, {report.finished} finished and {report.failed} failed now"
     )
     if report.finished + report.failed:
+        where = (
+            f"{report.workers} local worker process(es)"
+            if report.executor == "local"
+            else report.executor
+        )
         print(
-            f"throughput: {report.runs_per_min:.2f} runs/min with {report.workers} worker(s) "
-            f"({report.executor}), {report.wall_s:.1f} s wall"
+            f"throughput: {report.runs_per_min:.2f} runs/min on {where}, {report.wall_s:.1f} s wall"
         )
     for line in report.failures:
         print(f"failed: {line}", file=sys.stderr)
