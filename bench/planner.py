@@ -71,8 +71,10 @@ def run(
     for size in sizes:
         lot = car_park(RESOLUTIONS[size], np.random.default_rng(seed), occupancy=occupancy)
         cells = lot.grid.occupied.size
+        free = 1 - lot.grid.occupied.mean()
         print(
-            f"\n## car park {size} ({RESOLUTIONS[size]} m), free {1 - lot.grid.occupied.mean():.0%}"
+            f"\n## car park {size} ({RESOLUTIONS[size]} m), {occupancy:.0%} of bays taken, "
+            f"free cells {free:.0%}"
         )
         print(HEADER)
         print("|---|---|---|---|---|---|")
