@@ -210,10 +210,24 @@ def solve_field(
 ) -> Field:
     """Solve the discrete Laplace equation (5-point) with the goal at the minimum.
 
-    ``method`` is one of ``METHODS`` (None: ``DEFAULT_METHOD``); ``tol`` is its stopping tolerance
-    (largest change in a sweep / step; None: the method's default); ``goal_radius`` [m] makes every
-    cell centre within that distance of ``goal`` a goal cell (0: only the goal's cell).
-    Raises NoPathError if the goal is occupied, PlannerError for bad arguments.
+    Cells outside the grid count as obstacles. ``method`` (None: ``DEFAULT_METHOD``):
+
+    - ``"gauss-seidel"``: the paper's eq. (10) on U, lexicographic, obstacles 1, goal 0, others 0,
+      until the largest change in a sweep < tol (default 1e-6). Compiled, slow, flat far away.
+    - ``"sor"``: red-black SOR on V = 1 - U with the optimal factor (largest change < tol).
+    - ``"direct"``: sparse LU (SuperLU) of the system for V; exact, no tolerance.
+    - ``"multigrid"``: conjugate gradients with a multigrid V-cycle on V, until the largest
+      residual < tol (default 1e-11); the fast one, within 1e-8 of ``direct``.
+    - ``"multigrid-log"`` (default): the same to 1e-13, then verified and "peeled" so that every
+      cell has a strictly lower neighbour; stores -log V, never underflows.
+    - ``"log-newton"``: Newton's method on the log-space equations with sparse LU steps, from
+      log(4) * BFS distance; exact -log V on mazes where V < 1e-308.
+    - ``"log-gauss-seidel"``: red-black Gauss-Seidel in log space (a slow monotone reference).
+
+    ``tol``: the method's stopping tolerance (None: its default); ``max_iter``: iteration cap (the
+    field comes back with ``converged=False`` if it is hit); ``goal_radius`` [m] makes every cell
+    centre within that distance of ``goal`` a goal cell (0: only the goal's cell).
+    Raises NoPathError if the goal is occupied or outside the grid, PlannerError for bad arguments.
     """
     if not isinstance(grid, OccupancyGrid):
         raise PlannerError(f"grid must be an OccupancyGrid, got {type(grid).__name__}")
