@@ -542,12 +542,12 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
 
 
 def _nearest_edge(geometry: Any, point: np.ndarray) -> str:
-    """The edge whose lane centre line passes closest to ``point`` (where the ego is inserted)."""
+    """The edge whose centre line passes closest to ``point`` (where the ego is inserted)."""
     best, best_d = None, math.inf
-    for lane_id, line in geometry.lanes.items():
+    for edge, line in geometry.lanes.items():  # keyed by edge id (one lane per edge)
         d = float(np.min(np.linalg.norm(np.asarray(line) - point, axis=1)))
         if d < best_d:
-            best, best_d = lane_id, d
+            best, best_d = edge, d
     if best is None:
         raise CosimError("the lot geometry has no lanes to insert the ego on")
-    return best.rsplit("_", 1)[0]
+    return best

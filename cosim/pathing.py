@@ -90,6 +90,17 @@ def centre_path(
     return resample(p)
 
 
+def aisle_heading(geometry: object, bay: object) -> float:
+    """Heading [rad] of the aisle lane serving ``bay``, at the lane point nearest its entry."""
+    edge = bay.lane.rsplit("_", 1)[0]  # type: ignore[attr-defined]  # lane "a1e_0" of edge "a1e"
+    lane = np.asarray(geometry.lanes[edge], dtype=float)  # type: ignore[attr-defined]
+    entry = np.asarray(bay.entry, dtype=float)  # type: ignore[attr-defined]
+    i = int(np.argmin(np.linalg.norm(lane - entry, axis=1)))
+    i = min(max(i, 1), len(lane) - 1)
+    d = lane[i] - lane[i - 1]
+    return math.atan2(d[1], d[0])
+
+
 def _outline(rects: np.ndarray, step: float = 0.1) -> np.ndarray:
     """Points every ~``step`` [m] along the edges of rectangles (n, 4, 2) → (n * k, 2)."""
     a = rects
@@ -148,9 +159,7 @@ def entry_tail(
     goal_pose_ = bay.parked_pose(params.length, params.rear_overhang)
     goal = np.array([goal_pose_.x, goal_pose_.y])
     h = goal_pose_.psi
-    # the aisle axis is perpendicular to the bay's row (for angled bays too): the row direction
-    row = np.asarray(bay.polygon[1]) - np.asarray(bay.polygon[0])
-    aisle = math.atan2(row[1], row[0])
+    aisle = aisle_heading(geometry, bay)
     approach = aisle if math.cos(aisle - arrival_heading) >= 0 else aisle + math.pi
     approach = math.atan2(math.sin(approach), math.cos(approach))
     if math.cos(h - approach) < -1e-6:
@@ -219,8 +228,7 @@ class PathRefiner:
 
     def _tail(self, arrival_heading: float) -> tuple[np.ndarray, float] | None:
         bay = self.geometry.bay(self.bay_id)  # type: ignore[attr-defined]
-        row = np.asarray(bay.polygon[1]) - np.asarray(bay.polygon[0])
-        key = 1 if math.cos(math.atan2(row[1], row[0]) - arrival_heading) >= 0 else -1
+        key = 1 if math.cos(aisle_heading(self.geometry, bay) - arrival_heading) >= 0 else -1
         if key not in self._tails:
             self._tails[key] = entry_tail(
                 self.geometry,
@@ -263,7 +271,9 @@ class PathRefiner:
             lateral = rel @ np.array([-a_dir[1], a_dir[0]])  # [m] off the approach line
             # the cut must lie in the approach aisle, not on an earlier leg of the route
             before = np.nonzero((along <= -BLEND_LENGTH) & (np.abs(lateral) <= APPROACH_BAND))[0]
-            if len(before) and before[-1] > 0:
+            if len(before) == 0 and along[0] < -1.0 and abs(lateral[0]) <= APPROACH_BAND:
+                before = np.array([0])  # the start itself is on the approach, close to its start
+            if len(before):
                 prefix = resample(field_path[: int(before[-1]) + 1])
                 fixed = resample(tail)
                 centred = centre(np.vstack([prefix, fixed]), fixed_tail=len(fixed))

@@ -71,7 +71,18 @@ def _lot(rng: np.random.Generator) -> LotSpec:
     )
 
 
-MIN_START_DISTANCE = 15.0  # [m] an aisle start at least this far from the goal bay's entry
+MIN_START_DISTANCE = 15.0  # [m] an aisle start at least this far before the goal bay's entry
+
+
+def _forward_reachable(lot: LotSpec, goal: str, start: Pose) -> bool:
+    """Whether a forward-only car at an aisle ``start`` can swing into ``goal``: the bay opens on
+    the start's aisle, lies at least MIN_START_DISTANCE ahead, and (angled bays) leans the way
+    the car drives."""
+    bay = analytic_geometry(lot).bay(goal)
+    if abs(lot.layout.aisle_y[bay.aisle] - start.y) > 1e-6:
+        return False
+    ahead = (bay.entry[0] - start.x) * math.cos(start.psi)
+    return ahead >= MIN_START_DISTANCE and math.cos(bay.heading - start.psi) >= -1e-9
 
 
 def _aisle_start(lot: LotSpec, rng: np.random.Generator) -> Pose:
@@ -88,9 +99,8 @@ def _draw(seed: int, rng: np.random.Generator) -> Scenario:
     ids = lot.bay_ids
     goal = str(ids[int(rng.integers(0, len(ids)))])
     start = lay.entrance_pose if rng.random() < 0.6 else _aisle_start(lot, rng)
-    entry = analytic_geometry(lot).bay(goal).entry
-    if math.hypot(start.x - entry[0], start.y - entry[1]) < MIN_START_DISTANCE:
-        start = lay.entrance_pose  # too close to the goal to swing into the bay forward
+    if start is not lay.entrance_pose and not _forward_reachable(lot, goal, start):
+        start = lay.entrance_pose
     frac = float(rng.uniform(0.3, 0.9))
     cands = [b for b in ids if b != goal]
     n = int(round(frac * len(cands)))
