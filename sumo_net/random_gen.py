@@ -74,23 +74,22 @@ def _lot(rng: np.random.Generator) -> LotSpec:
 MIN_START_DISTANCE = 15.0  # [m] an aisle start at least this far before the goal bay's entry
 
 
-def _forward_reachable(lot: LotSpec, goal: str, start: Pose) -> bool:
-    """Whether a forward-only car at an aisle ``start`` can swing into ``goal``: the bay opens on
-    the start's aisle, lies at least MIN_START_DISTANCE ahead, and (angled bays) leans the way
-    the car drives."""
-    bay = analytic_geometry(lot).bay(goal)
-    if abs(lot.layout.aisle_y[bay.aisle] - start.y) > 1e-6:
-        return False
-    ahead = (bay.entry[0] - start.x) * math.cos(start.psi)
-    return ahead >= MIN_START_DISTANCE and math.cos(bay.heading - start.psi) >= -1e-9
-
-
-def _aisle_start(lot: LotSpec, rng: np.random.Generator) -> Pose:
+def _aisle_start(lot: LotSpec, goal: str, rng: np.random.Generator) -> Pose | None:
+    """A start on the goal's aisle, heading towards the bay and at least MIN_START_DISTANCE
+    before its entry, from where a forward-only car can swing in (angled bays lean the way it
+    drives); None where the aisle leaves no room for one."""
     lay = lot.layout
-    k = int(rng.integers(0, lot.n_aisles))
-    x = float(rng.uniform(lay.x_west + lot.aisle_width, lay.x_east - lot.aisle_width))
-    psi = 0.0 if rng.random() < 0.5 else math.pi
-    return Pose(round(x, 2), round(lay.aisle_y[k], 3), psi)
+    bay = analytic_geometry(lot).bay(goal)
+    headings = [psi for psi in (0.0, math.pi) if math.cos(bay.heading - psi) >= -1e-9]
+    psi = headings[int(rng.integers(0, len(headings)))]
+    lo, hi = lay.x_west + lot.aisle_width, lay.x_east - lot.aisle_width
+    if psi == 0.0:
+        hi = min(hi, float(bay.entry[0]) - MIN_START_DISTANCE)
+    else:
+        lo = max(lo, float(bay.entry[0]) + MIN_START_DISTANCE)
+    if hi <= lo:
+        return None
+    return Pose(round(float(rng.uniform(lo, hi)), 2), round(lay.aisle_y[bay.aisle], 3), psi)
 
 
 def _draw(seed: int, rng: np.random.Generator) -> Scenario:
@@ -98,9 +97,7 @@ def _draw(seed: int, rng: np.random.Generator) -> Scenario:
     lay = lot.layout
     ids = lot.bay_ids
     goal = str(ids[int(rng.integers(0, len(ids)))])
-    start = lay.entrance_pose if rng.random() < 0.6 else _aisle_start(lot, rng)
-    if start is not lay.entrance_pose and not _forward_reachable(lot, goal, start):
-        start = lay.entrance_pose
+    start = (None if rng.random() < 0.6 else _aisle_start(lot, goal, rng)) or lay.entrance_pose
     frac = float(rng.uniform(0.3, 0.9))
     cands = [b for b in ids if b != goal]
     n = int(round(frac * len(cands)))
