@@ -7,6 +7,7 @@ here and nowhere else (see ../shared/SUMO_NOTES.md).
 
 from __future__ import annotations
 
+import importlib
 import math
 import os
 import shutil
@@ -173,11 +174,7 @@ class SumoAdapter:
         """Start SUMO; raises :class:`SimulationError` with SUMO's message on failure."""
         if not self.sumocfg.exists():
             raise SimulationError(f"SUMO configuration {self.sumocfg} does not exist: build first")
-        api: ModuleType
-        if self.gui:
-            import traci as api
-        else:
-            import libsumo as api
+        api: ModuleType = importlib.import_module("traci" if self.gui else "libsumo")
         try:
             api.start(self.command())
         except Exception as exc:  # libsumo raises its own TraCIException types

@@ -9,13 +9,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from control import ControlError
+from cosim import cli_batch
 from cosim.errors import CosimError
 from planner import PlannerError
 from sumo_net import NetBuildError, ScenarioError
@@ -108,21 +108,24 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from control.train import TrainConfig, train
+    from dataclasses import replace
+
+    from control.train import TrainConfig, format_table, train
     from cosim import plots
 
-    out = Path(args.out) if args.out else None
-    config = TrainConfig() if args.epochs is None else TrainConfig(epochs=args.epochs)
+    out = Path(args.out)
+    config = TrainConfig()
+    if args.rounds is not None:
+        config = replace(config, rounds=args.rounds)
+    if args.paths is not None:
+        config = replace(config, n_paths=args.paths)
+    out.parent.mkdir(parents=True, exist_ok=True)
     result = train(config, seed=args.seed, out=out, progress=not args.quiet)
-    curve = (
-        Path(args.loss_curve)
-        if args.loss_curve
-        else (out.with_suffix(".loss.png") if out else Path(tempfile.gettempdir()) / "loss.png")
-    )
+    curve = Path(args.loss_curve) if args.loss_curve else out.with_suffix(".loss.png")
     plots.loss_curve(list(result.losses), curve)
-    print(f"trained: final loss {result.losses[-1]:.4g}; loss curve → {curve}")
-    if out:
-        print(f"weights → {out}")
+    print(f"trained in {result.seconds:.1f} s on {result.n_samples} samples")
+    print(f"weights → {result.weights}; loss curve → {curve}")
+    print(format_table(result.metrics))
     return 0
 
 
@@ -156,20 +159,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace a non-empty --out")
     p.set_defaults(func=_run)
 
-    p = sub.add_parser("train-nn", help="train the NN tracker reproducibly")
+    p = sub.add_parser("train-nn", help="train the NN tracker reproducibly (CPU, minutes)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=None, help="weights file to write (.pt)")
-    p.add_argument("--epochs", type=int, default=None, help="override the configured epochs")
+    p.add_argument("--out", default="tracker.pt", help="weights file to write (.pt, + .json)")
+    p.add_argument("--rounds", type=int, default=None, help="DAgger rounds (default: config)")
+    p.add_argument("--paths", type=int, default=None, help="training paths per round")
     p.add_argument("--loss-curve", default=None, help="PNG of the loss (default: beside --out)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
 
-    try:
-        from cosim import cli_batch
-    except ImportError:  # analysis/batch commands not installed in this build
-        cli_batch = None  # type: ignore[assignment]
-    if cli_batch is not None:
-        cli_batch.register(sub)
+    cli_batch.register(sub)
     return parser
 
 

@@ -209,7 +209,7 @@ def run_figures(result: RunResult, out: Path) -> list[Path]:
     pts = steps[["x", "y"]].to_numpy()
     segs = np.stack([pts[:-1], pts[1:]], axis=1)
     colours = [MODE_COLOURS.get(m, "k") for m in steps["mode"].astype(str).to_numpy()[:-1]]
-    ax.add_collection(LineCollection(segs, colors=colours, lw=2.8, zorder=4))
+    ax.add_collection(LineCollection(list(segs), colors=colours, lw=2.8, zorder=4))
     for mode, colour in MODE_COLOURS.items():
         ax.plot([], [], color=colour, lw=3, label=f"ego: {mode}")
     ax.plot([], [], color="tab:green", lw=1.5, label="other cars")
