@@ -222,18 +222,29 @@ def descent_success_all(pot, blocked, goal):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _rb_row(x, b, fixed, j, colour):  # pragma: no cover - compiled
+    nx = x.shape[1]
+    start = 1 + ((j + 1 + colour) & 1)
+    for i in range(start, nx - 1, 2):
+        if not fixed[j, i]:
+            s = x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i]
+            x[j, i] = b[j, i] + 0.25 * s
+
+
+@njit(cache=True)
 def rb_sweep(x, b, fixed, first):  # pragma: no cover - compiled
-    """One red-black Gauss-Seidel sweep of x_c = b_c + (sum of 4 neighbours) / 4; colour first."""
-    ny, nx = x.shape
-    for c in range(2):
-        colour = first if c == 0 else 1 - first
-        for j in range(1, ny - 1):
-            start = 1 + ((j + 1 + colour) & 1)
-            for i in range(start, nx - 1, 2):
-                if not fixed[j, i]:
-                    x[j, i] = b[j, i] + 0.25 * (
-                        x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i]
-                    )
+    """One red-black Gauss-Seidel sweep of x_c = b_c + (sum of 4 neighbours) / 4; colour first.
+
+    The second colour trails the first by one row (one pass over memory, same result as two).
+    """
+    ny = x.shape[0]
+    second = 1 - first
+    for j in range(1, ny - 1):
+        _rb_row(x, b, fixed, j, first)
+        if j > 1:
+            _rb_row(x, b, fixed, j - 1, second)
+    if ny > 2:
+        _rb_row(x, b, fixed, ny - 2, second)
 
 
 @njit(cache=True)

@@ -208,10 +208,10 @@ class Multigrid:
         self.r = [np.zeros(f.shape) for f in self.fixed]
 
     def apply(self, rhs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-        """out = V-cycle(rhs) starting from zero."""
-        self.b[0][...] = rhs
+        """out = V-cycle(rhs) starting from zero (rhs and out are used in place, not copied)."""
+        self.b[0] = rhs
+        self.x[0] = out
         self._cycle(0)
-        out[...] = self.x[0]
 
     def _cycle(self, lev: int) -> None:
         x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
