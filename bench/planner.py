@@ -19,8 +19,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.lots import car_park, maze  # noqa: E402
 from planner import METHODS, Field, descent_success, solve_field  # noqa: E402
+from planner.synthetic import car_park, maze  # noqa: E402
 
 HEADER = (
     "| method | time [s] | GS time / time | iterations | descent success | max-abs err vs direct |"

@@ -7,8 +7,8 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from bench.lots import car_park, maze
 from planner import Field, OccupancyGrid
+from planner.synthetic import car_park, maze
 
 
 def reference_v(occupied: np.ndarray, goal_cells: np.ndarray) -> np.ndarray:

@@ -111,7 +111,7 @@ def test_paper_u_goes_flat_but_default_descends_everywhere(small_lot):
 
 def test_log_methods_survive_underflow_on_a_maze(helpers):
     _, field_v = helpers
-    from bench.lots import maze
+    from planner.synthetic import maze
 
     grid, start, goal, steps = maze(24, 2, 1, np.random.default_rng(1))
     direct = solve_field(grid, goal, method="direct")
