@@ -106,7 +106,7 @@ def run(
             share = float(descent_success(field)[field.reachable].mean())
             err = float(np.abs(field_v(field) - ref).max()) if ref is not None else float("nan")
             ratio = gs_t / t if gs_t else float("nan")
-            r_txt = f"{ratio:.3g}x" if gs_t else "n/a (paper's GS skipped)"
+            r_txt = f"{ratio:.3g}x" if gs_t else "n/a (paper's GS not run)"
             its = field.iterations
             print(f"| {method} | {t:.3f} | {r_txt} | {its} | {share:.4%} | {err:.1e} |")
             rows.append(
