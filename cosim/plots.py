@@ -56,6 +56,19 @@ def _lot(ax: Any, geometry: Any, parked: np.ndarray, goal_bay: str | None = None
     ax.set_ylabel("y [m]")
 
 
+def _obstacles(ax: Any, grid: Any) -> None:
+    """Occupied (inflated) cells of ``grid`` in dark grey over whatever is drawn below."""
+    ax.imshow(
+        np.where(grid.occupied, 1.0, np.nan),
+        origin="lower",
+        extent=grid.extent,
+        cmap="Greys",
+        vmin=0,
+        vmax=1.2,
+        interpolation="nearest",
+    )
+
+
 def _display_potential(potential: np.ndarray, occupied: np.ndarray) -> np.ndarray:
     """Rank-normalised potential in [0, 1] for display (the raw values span many decades)."""
     shown = np.full(potential.shape, np.nan)
@@ -98,15 +111,7 @@ def plan_figures(
     im = ax.imshow(
         shown, origin="lower", extent=grid.extent, cmap="viridis", interpolation="nearest"
     )
-    ax.imshow(
-        np.where(grid.occupied, 1.0, np.nan),
-        origin="lower",
-        extent=grid.extent,
-        cmap="Greys",
-        vmin=0,
-        vmax=1.2,
-        interpolation="nearest",
-    )
+    _obstacles(ax, grid)
     ax.plot(field_path[:, 0], field_path[:, 1], ":", color="w", lw=1.5, label="steepest descent")
     ax.plot(path[:, 0], path[:, 1], color="w", lw=2, label="path")
     ax.plot(marks[:, 0], marks[:, 1], "o", color="tab:red", ms=3.5, label="orientation marks")
@@ -133,15 +138,7 @@ def plan_figures(
     u, v = fx[jj, ii], fy[jj, ii]
     norm = np.hypot(u, v)
     ok = (norm > 0) & ~grid.occupied[jj, ii]
-    ax.imshow(
-        np.where(grid.occupied, 1.0, np.nan),
-        origin="lower",
-        extent=grid.extent,
-        cmap="Greys",
-        vmin=0,
-        vmax=1.2,
-        interpolation="nearest",
-    )
+    _obstacles(ax, grid)
     ax.quiver(
         xs[ok],
         ys[ok],
