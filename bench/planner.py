@@ -32,14 +32,7 @@ GROWTH = {"gauss-seidel": 2.0, "log-gauss-seidel": 2.0, "direct": 1.5, "log-newt
 
 def field_v(field: Field) -> np.ndarray:
     """V = 1 - U from any stored transform (0 where not reachable)."""
-    p = field.potential
-    if field.transform == "U":
-        v = 1.0 - p
-    elif field.transform == "-V":
-        v = -p
-    else:
-        v = np.exp(-p)
-    return np.where(field.reachable, v, 0.0)
+    return field.v()
 
 
 def timed(grid, goal, method: str, repeat: int, tol: float | None) -> tuple[Field, float]:

@@ -45,15 +45,8 @@ def reference_v(occupied: np.ndarray, goal_cells: np.ndarray) -> np.ndarray:
 
 
 def field_v(field: Field) -> np.ndarray:
-    """V = 1 - U recovered from any stored transform (0 where not reachable)."""
-    p = field.potential
-    if field.transform == "U":
-        v = 1.0 - p
-    elif field.transform == "-V":
-        v = -p
-    else:
-        v = np.exp(-p)
-    return np.where(field.reachable, v, 0.0)
+    """V = 1 - U from any stored transform (0 where not reachable)."""
+    return field.v()
 
 
 @pytest.fixture(scope="session")
