@@ -78,6 +78,9 @@ class RunConfig:
     goal_heading_tol: float = math.radians(10.0)  # [rad]
     goal_speed_tol: float = 0.05  # [m/s]
     warmup_max: float = 30.0  # [s]
+    # a run ends early (outcome "timeout", summary "stalled": true) once the ego has stood still
+    # (|v| <= goal_speed_tol) this long without reaching the goal; None: never
+    stall_time: float | None = 15.0  # [s]
     gui: bool = False
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     # 24 beams (15 degrees apart): with 12, a car dead ahead can fall between two beams until it
@@ -89,6 +92,11 @@ class RunConfig:
             raise CosimError(f"unknown policy {self.policy!r}: choose one of {', '.join(POLICIES)}")
         if self.tracker not in TRACKERS:
             raise CosimError(f"unknown tracker {self.tracker!r}: choose one of {TRACKERS}")
+        if self.stall_time is not None and not self.stall_time > 0:
+            raise CosimError(
+                f"RunConfig.stall_time must be > 0 [s] or None (never end early), got "
+                f"{self.stall_time!r}"
+            )
         for name in ("step_length", "control_period", "resolution", "horizon", "mark_spacing"):
             if not getattr(self, name) > 0:
                 raise CosimError(f"RunConfig.{name} must be > 0, got {getattr(self, name)!r}")
@@ -311,6 +319,9 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
     collided_with: str | None = None
     dt = config.step_length
     n_steps = int(round(scenario.timeout / dt))
+    stall_steps = math.inf if config.stall_time is None else round(config.stall_time / dt)
+    still = 0  # consecutive steps the ego has stood still
+    stalled = False
 
     t_s = time.perf_counter()
     with SumoAdapter(built.sumocfg_file, seed=config.seed, step_length=dt, gui=config.gui) as sim:
@@ -493,6 +504,10 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
             ):
                 outcome = "reached_goal"
                 break
+            still = still + 1 if abs(state.v) <= config.goal_speed_tol else 0
+            if still >= stall_steps:
+                stalled = True  # outcome stays "timeout": it would never have got there
+                break
 
             # -- move the ego and step SUMO --------------------------------------------------
             t_c = time.perf_counter()
@@ -516,6 +531,7 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
         "tracker": config.tracker,
         "outcome": outcome,
         "collided_with": collided_with,
+        "stalled": stalled,
         "steps": len(steps),
         "sim_time_s": round(len(steps) * dt, 6),
         "wall_time_s": time.perf_counter() - wall0,
@@ -531,6 +547,8 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
         "planner_seconds": plan.seconds,
         "planner_iterations": int(plan.field.iterations),
         "replans": plan.replans,
+        "entry_manoeuvre": bool(plan.info.get("entry_manoeuvre", False)),
+        "entry_clearance_m": plan.info.get("entry_clearance_m"),
         "path_length_m": float(np.linalg.norm(np.diff(plan.path, axis=0), axis=1).sum()),
         "marks": len(plan.marks),
         "goal_bay": scenario.goal_bay,

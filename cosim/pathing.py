@@ -33,6 +33,8 @@ BAND_ITERATIONS = 300
 APPROACH_RUN = 5.0  # [m] straight run along the aisle before the entry arc
 APPROACH_BAND = 3.5  # [m] half-width of the strip along the approach line the cut may lie in
 BLEND_LENGTH = 8.0  # [m] the field path is cut this far before the approach run starts
+CLEAR_ENOUGH = 0.8  # [m] entry clearance beyond which a longer straight run into the bay wins
+TAPER_LENGTH = 6.0  # [m] the band's clearance push fades to zero over this before a fixed tail
 
 
 def resample(path: np.ndarray, spacing: float = SPACING) -> np.ndarray:
@@ -76,11 +78,18 @@ def centre_path(
         cj = (pts[:, 1] - y0) / resolution - 0.5
         return ndimage.map_coordinates(field, [cj, ci], order=order, mode="nearest")
 
+    # the clearance push fades out over the last TAPER_LENGTH before a fixed tail, so the band
+    # joins the tail smoothly instead of pushing its last free points off it (a kink the car's
+    # body cannot follow)
+    weight = np.ones(stop - 1)
+    if fixed_tail and TAPER_LENGTH > 0:
+        to_tail = (stop - 1 - np.arange(1, stop)) * SPACING  # [m] before the tail's first point
+        weight = np.clip(to_tail / TAPER_LENGTH, 0.0, 1.0)
     for _ in range(iterations):
         inner = p[1:stop]
         smooth = 0.5 * (p[: stop - 1] + p[2 : stop + 1]) - inner
         d = sample(clearance, inner)
-        push = np.clip(target_clearance - d, 0.0, None)[:, None] * np.column_stack(
+        push = (weight * np.clip(target_clearance - d, 0.0, None))[:, None] * np.column_stack(
             [sample(gx, inner), sample(gy, inner)]
         )
         moved = inner + 0.4 * smooth + 0.15 * push
@@ -165,7 +174,7 @@ def entry_tail(
     if math.cos(h - approach) < -1e-6:
         return None  # the bay leans the other way: not enterable forward from this side
     ny, nx = drivable.shape
-    best: tuple[float, np.ndarray, np.ndarray] | None = None
+    best: tuple[tuple[float, float, float], np.ndarray, np.ndarray] | None = None
     r_min = params.min_turning_radius + 0.2
     for radius in (r_min, r_min + 0.5, r_min + 1.0, r_min + 2.0):
         for s0 in np.arange(0.0, 4.01, 0.25):
@@ -183,8 +192,11 @@ def entry_tail(
             if not inside.all() or not drivable[j, i].all():
                 continue
             clear = float(clearance[j, i].min())  # cell-accurate; the winner is refined below
-            if best is None or clear > best[0] + 1e-9:
-                best = (clear, poses[:, :2], rects)
+            # enough clearance first, then the longest straight run into the bay (the car
+            # arrives aligned with the bay axis), then the most clearance
+            score = (min(clear, CLEAR_ENOUGH), float(s0), clear)
+            if best is None or score > best[0]:
+                best = (score, poses[:, :2], rects)
     if best is None:
         return None
     exact = (
