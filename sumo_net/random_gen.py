@@ -45,16 +45,51 @@ def connected(
     return bool(cells[0] == cells[1])
 
 
+BLOCK_OFFSET = 3.0  # [m] the aisle is closed from this far beyond the bay's entry (one side)
+BLOCK_LENGTH = 40.0  # [m] length of the closed stretch of aisle
+
+
+def _aisle_block(geometry: LotGeometry, bay_id: str, side: float) -> np.ndarray:
+    """A rectangle (1, 4, 2) closing the goal's aisle on one side of the bay (``side`` -1: west,
+    +1: east), so that :func:`entry_manoeuvre` can only approach from the other side."""
+    bay = geometry.bay(bay_id)
+    lay = geometry.lot.layout
+    y = lay.aisle_y[bay.aisle]
+    half = geometry.lot.aisle_width  # [m] covers the aisle and the bay fronts on both sides
+    x0 = float(bay.entry[0]) + side * BLOCK_OFFSET
+    x1 = x0 + side * BLOCK_LENGTH
+    lo, hi = min(x0, x1), max(x0, x1)
+    return np.array([[[lo, y - half], [hi, y - half], [hi, y + half], [lo, y + half]]])
+
+
+def enterable(geometry: LotGeometry, bay_id: str, occupied: tuple[str, ...] | list[str]) -> bool:
+    """The bay can be entered forward from every aisle direction a forward car could use.
+
+    Angled bays lean one way: one direction. 90° bays: from both (the planner's route may
+    arrive from either side, and a forward-only car cannot turn round in the aisle), each
+    checked with the aisle closed on the other side.
+    """
+    obstacles = parked_footprints(geometry, occupied) if occupied else np.zeros((0, 4, 2))
+    heading = geometry.bay(bay_id).heading
+    if abs(math.cos(heading)) > 1e-6:  # angled: the one direction it leans
+        return entry_manoeuvre(geometry, bay_id, obstacles if len(obstacles) else None) is not None
+    for side in (-1.0, 1.0):
+        closed = np.concatenate([obstacles, _aisle_block(geometry, bay_id, side)])
+        if entry_manoeuvre(geometry, bay_id, closed) is None:
+            return False
+    return True
+
+
 def is_solvable(scenario: Scenario, geometry: LotGeometry | None = None) -> bool:
-    """Start and goal connected with the ego's inflation, and the goal bay enterable forward."""
+    """Start and goal connected with the ego's inflation, and the goal bay enterable forward
+    from either aisle direction (see :func:`enterable`)."""
     geom = geometry if geometry is not None else analytic_geometry(scenario.lot)
     bay = geom.bay(scenario.goal_bay)
     goal = bay.parked_pose()
     start = (scenario.ego_start.x, scenario.ego_start.y)
     if not connected(geom, scenario.occupied, start, (goal.x, goal.y)):
         return False
-    obstacles = parked_footprints(geom, scenario.occupied) if scenario.occupied else None
-    return entry_manoeuvre(geom, scenario.goal_bay, obstacles) is not None
+    return enterable(geom, scenario.goal_bay, scenario.occupied)
 
 
 def _lot(rng: np.random.Generator) -> LotSpec:
@@ -107,7 +142,7 @@ def _draw(seed: int, rng: np.random.Generator) -> Scenario:
     # free the goal's neighbours if a forward entry needs it
     g = geom.bay(goal)
     for neighbour in (f"r{g.row}b{g.index + 1}", f"r{g.row}b{g.index - 1}"):
-        if entry_manoeuvre(geom, goal, parked_footprints(geom, occupied) if occupied else None):
+        if enterable(geom, goal, occupied):
             break
         if neighbour in occupied:
             occupied.remove(neighbour)
