@@ -51,6 +51,7 @@ from sumo_net import Bay, BuiltScenario, Scenario, build, occupancy_grid
 POLICIES = ("paper", "smooth")
 TRACKERS = ("nn", "pure-pursuit")
 OUTCOMES = ("reached_goal", "collision", "timeout")
+BACK_WALL = 0.2  # [m] thickness of the planner-only wall across the back of the goal bay
 
 
 @dataclass(frozen=True)
@@ -237,13 +238,21 @@ def make_plan(geometry: Any, scenario: Scenario, parked: np.ndarray, config: Run
     """Occupancy grid from the lot and the parked cars' rectangles, field, path and marks."""
     t0 = time.perf_counter()
     params = config.vehicle
+    bay = geometry.bay(scenario.goal_bay)
+    # the goal is entered nose-in from its own aisle: its back edge is closed for the planner, or
+    # the field may lead through an empty bay behind it and "park" the car facing the wrong way
+    back = 2.0 * np.asarray(bay.centre, dtype=float) - np.asarray(bay.entry, dtype=float)
+    back += (BACK_WALL / 2) * np.array([math.cos(bay.heading), math.sin(bay.heading)])
+    width = 2.0 * float(
+        np.max(np.abs((bay.polygon - bay.centre) @ [-math.sin(bay.heading), math.cos(bay.heading)]))
+    )
+    wall = rectangles(back[None], np.array([bay.heading]), np.array([BACK_WALL]), np.array([width]))
     grid = occupancy_grid(
         geometry,
         config.resolution,
-        obstacles=parked,
+        obstacles=np.concatenate([parked, wall]) if len(parked) else wall,
         inflation=params.width / 2 + config.safety_margin,
     )
-    bay = geometry.bay(scenario.goal_bay)
     goal, heading = goal_pose(bay, params)
     fld = solve_field(grid, goal=(float(goal[0]), float(goal[1])), method=config.planner_method)
     refiner = PathRefiner(
