@@ -14,6 +14,7 @@ import pytest
 from control import VehicleParams, VehicleState
 from cosim import RunConfig, read_run, run_to_dir, simulate
 from cosim.adapter import SumoAdapter, from_sumo_pose
+from cosim.errors import CosimError
 from cosim.loop import STEP_COLUMNS
 from sumo_net import build, builtin_scenario
 
@@ -51,6 +52,22 @@ def test_e1_smooth_parks_without_the_fuzzy_controller(runs):
     assert s["final_heading_error_rad"] <= math.radians(10)
     assert s["min_clearance_m"] >= MIN_CLEARANCE
     assert s["switches"] == 0 and s["fc_steps"] == 0
+    assert s["entry_manoeuvre"] and not s["stalled"]
+
+
+def test_a_run_standing_short_of_the_goal_ends_early_as_stalled():
+    # a position tolerance the tracker's stop (within 0.3 m of the last mark) cannot meet: the
+    # car parks, stands, and the run ends stall_time later instead of at the 180 s timeout
+    result = simulate("e1", RunConfig(seed=0, goal_position_tol=0.001, stall_time=2.0))
+    s, steps = result.summary, result.steps
+    assert s["outcome"] == "timeout" and s["stalled"]
+    assert s["sim_time_s"] < 60.0
+    assert (steps["v"].abs().iloc[-20:] <= 0.05).all()
+
+
+def test_stall_time_must_be_positive():
+    with pytest.raises(CosimError, match="stall_time"):
+        RunConfig(stall_time=0.0)
 
 
 def test_e2_smooth_avoids_the_crossing_car_and_hands_back(runs):
