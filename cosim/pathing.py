@@ -11,9 +11,11 @@ radius, so two steps follow the field (both beyond the paper):
    ``target_clearance``). It keeps the route the field chose and moves it to the middle of aisles.
 2. **Bay entry**: the last part is replaced by a drivable entry manoeuvre (straight along the
    aisle, one arc of radius R >= the car's minimum, straight into the bay): of a small family of
-   such manoeuvres that keep the car's rectangle in the drivable area, the one with the largest
-   clearance to the parked cars. The field's path is cut where it starts bending towards the bay,
-   the manoeuvre appended, and the band relaxes the join with the manoeuvre held fixed.
+   such manoeuvres that keep the car's rectangle in the drivable area, one with enough clearance
+   to the parked cars (``CLEAR_ENOUGH``, else the most there is) and then the longest straight run
+   into the bay, so the car arrives aligned with the bay axis. The field's path is cut where it
+   starts bending towards the bay, the manoeuvre appended, and the band relaxes the join with the
+   manoeuvre held fixed (its clearance push fading out over ``TAPER_LENGTH`` before the join).
 """
 
 from __future__ import annotations
@@ -157,8 +159,9 @@ def entry_tail(
     Candidates: approach along the aisle in the direction the path arrives (``arrival_heading``,
     rounded to the aisle axis), arc radius from the car's minimum + 0.2 m up, 0-4 m straight into
     the bay. A candidate is admissible when the car's rectangle stays inside the drivable mask at
-    every pose; the one with the largest smallest distance to ``obstacles`` (n, 4, 2), read from the
-    ``clearance`` map [m], wins; its clearance is then computed exactly.
+    every pose. Preferred: the smallest distance to ``obstacles`` (n, 4, 2), read from the
+    ``clearance`` map [m], up to ``CLEAR_ENOUGH``; then the longest straight run into the bay; then
+    the most clearance. The winner's clearance is then computed exactly.
     None when none is admissible.
     """
     from cosim.adapter import rectangles

@@ -53,8 +53,9 @@ def _aisle_block(geometry: LotGeometry, bay_id: str, side: float) -> np.ndarray:
     """A rectangle (1, 4, 2) closing the goal's aisle on one side of the bay (``side`` -1: west,
     +1: east), so that :func:`entry_manoeuvre` can only approach from the other side."""
     bay = geometry.bay(bay_id)
-    lay = geometry.lot.layout
-    y = lay.aisle_y[bay.aisle]
+    if geometry.lot is None:
+        raise ScenarioError("the geometry has no LotSpec: build it with analytic_geometry(spec)")
+    y = geometry.lot.layout.aisle_y[bay.aisle]
     half = geometry.lot.aisle_width  # [m] covers the aisle and the bay fronts on both sides
     x0 = float(bay.entry[0]) + side * BLOCK_OFFSET
     x1 = x0 + side * BLOCK_LENGTH
@@ -188,7 +189,9 @@ def random_scenario(seed: int) -> Scenario:
 
     Every result is solvable: start and goal are connected in the occupancy grid inflated by
     the ego half-width plus 0.1 m, and the goal bay has a forward entry manoeuvre with the
-    ego's 4 m turning radius. Draws that fail are redrawn from the same generator.
+    ego's 4 m turning radius, from both aisle directions for a 90° bay (see :func:`enterable`;
+    the goal's neighbours are freed where that needs it). Draws that fail are redrawn from the
+    same generator.
     """
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ScenarioError(f"random scenario seed = {seed!r}; allowed an integer >= 0")
