@@ -304,9 +304,12 @@ def _yield_to_ego(
 
 def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
     wall0 = time.perf_counter()
-    timers = {"sumo": 0.0, "planner": 0.0, "controllers": 0.0, "checks": 0.0}
+    # wall time [s]: netconvert and SUMO files, SUMO (start, warm-up, steps, reads, moveToXY),
+    # field + path (+ replans), NN/FC/supervisor/sonar/kinematics, our collision checks
+    timers = {"build": 0.0, "sumo": 0.0, "planner": 0.0, "controllers": 0.0, "checks": 0.0}
     params = config.vehicle
     built = build(scenario, work_dir)
+    timers["build"] = time.perf_counter() - wall0
     geometry = built.geometry
     rng = np.random.default_rng(config.seed)
     boundary = np.asarray(geometry.boundary, dtype=float)
@@ -318,7 +321,9 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
     tracker: Any = NNTracker.load_default() if config.tracker == "nn" else PurePursuit()
     tracker.reset()
     avoider = FuzzyAvoider.default(max_speed=config.fc_max_speed)
-    supervisor = Supervisor(SupervisorConfig(policy=config.policy))
+    supervisor = Supervisor(
+        SupervisorConfig(policy="paper" if config.policy == "paper" else "smooth")
+    )
     supervisor.reset()
     beam_angles = config.sonar.beam_angles
 
@@ -565,6 +570,8 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
         "control_period_s": config.control_period,
         "timing_s": {name: round(v, 4) for name, v in timers.items()},
     }
+    # the rest: loading the tracker's weights, building the summary, SUMO's close
+    summary["timing_s"]["other"] = round(summary["wall_time_s"] - sum(timers.values()), 4)
     return RawRun(scenario, config, built, plan, steps, tracks, summary)
 
 

@@ -27,7 +27,7 @@ import numpy as np
 from scipy import ndimage
 
 from control import VehicleParams
-from sumo_net import occupancy_grid
+from sumo_net import Bay, LotGeometry, occupancy_grid
 
 SPACING = 0.25  # [m] resampling step of refined paths
 TARGET_CLEARANCE = 3.2  # [m] the band pushes the path off obstacles closer than this
@@ -101,11 +101,11 @@ def centre_path(
     return resample(p)
 
 
-def aisle_heading(geometry: object, bay: object) -> float:
+def aisle_heading(geometry: LotGeometry, bay: Bay) -> float:
     """Heading [rad] of the aisle lane serving ``bay``, at the lane point nearest its entry."""
-    edge = bay.lane.rsplit("_", 1)[0]  # type: ignore[attr-defined]  # lane "a1e_0" of edge "a1e"
-    lane = np.asarray(geometry.lanes[edge], dtype=float)  # type: ignore[attr-defined]
-    entry = np.asarray(bay.entry, dtype=float)  # type: ignore[attr-defined]
+    edge = bay.lane.rsplit("_", 1)[0]  # lane "a1e_0" of edge "a1e"
+    lane = np.asarray(geometry.lanes[edge], dtype=float)
+    entry = np.asarray(bay.entry, dtype=float)
     i = int(np.argmin(np.linalg.norm(lane - entry, axis=1)))
     i = min(max(i, 1), len(lane) - 1)
     d = lane[i] - lane[i - 1]
@@ -144,7 +144,7 @@ def _arc_poses(goal: np.ndarray, h: float, approach: float, radius: float, s0: f
 
 
 def entry_tail(
-    geometry: object,
+    geometry: LotGeometry,
     bay_id: str,
     obstacles: np.ndarray,
     clearance: np.ndarray,
@@ -167,7 +167,7 @@ def entry_tail(
     from cosim.adapter import rectangles
     from cosim.geometry import polygon_distances
 
-    bay = geometry.bay(bay_id)  # type: ignore[attr-defined]
+    bay = geometry.bay(bay_id)
     goal_pose_ = bay.parked_pose(params.length, params.rear_overhang)
     goal = np.array([goal_pose_.x, goal_pose_.y])
     h = goal_pose_.psi
@@ -220,7 +220,7 @@ class PathRefiner:
 
     def __init__(
         self,
-        geometry: object,
+        geometry: LotGeometry,
         obstacles: np.ndarray,
         inflated_free: np.ndarray,
         bay_id: str,
@@ -233,16 +233,16 @@ class PathRefiner:
         self.bay_id = bay_id
         self.params = params
         self.resolution = resolution
-        raw = occupancy_grid(geometry, resolution, obstacles=obstacles, inflation=0.0)  # type: ignore[arg-type]
+        raw = occupancy_grid(geometry, resolution, obstacles=obstacles, inflation=0.0)
         self.origin = raw.origin
         self.clearance = ndimage.distance_transform_edt(~raw.occupied) * resolution
         self.drivable = ~occupancy_grid(
             geometry, resolution, obstacles=None, inflation=0.0
-        ).occupied  # type: ignore[arg-type]
+        ).occupied
         self._tails: dict[int, tuple[np.ndarray, float] | None] = {}
 
     def _tail(self, arrival_heading: float) -> tuple[np.ndarray, float] | None:
-        bay = self.geometry.bay(self.bay_id)  # type: ignore[attr-defined]
+        bay = self.geometry.bay(self.bay_id)
         key = 1 if math.cos(aisle_heading(self.geometry, bay) - arrival_heading) >= 0 else -1
         if key not in self._tails:
             self._tails[key] = entry_tail(
@@ -269,7 +269,7 @@ class PathRefiner:
             free=self.inflated_free,
         )
         # how the field's path arrives near the bay: its heading over the 6 m before the entry
-        bay = self.geometry.bay(self.bay_id)  # type: ignore[attr-defined]
+        bay = self.geometry.bay(self.bay_id)
         near = int(np.argmin(np.linalg.norm(field_path - np.asarray(bay.entry), axis=1)))
         arrival = field_path[near] - field_path[max(near - int(6.0 / self.resolution), 0)]
         arrival_heading = math.atan2(arrival[1], arrival[0]) if np.any(arrival) else 0.0
