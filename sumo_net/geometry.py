@@ -18,6 +18,9 @@ if TYPE_CHECKING:
     from planner import OccupancyGrid
 
 
+SEAM_TOL = 0.02  # [m] gaps narrower than this between drivable polygons are closed
+
+
 @dataclass(frozen=True, eq=False)
 class LotGeometry:
     """Geometry of a built car park, in world coordinates [m]."""
@@ -47,12 +50,19 @@ class LotGeometry:
         b = self.boundary
         return np.stack([b, np.roll(b, -1, axis=0)], axis=1)
 
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        """Which points (n, 2) lie inside the drivable area."""
+    def contains(self, points: np.ndarray, tol: float = SEAM_TOL) -> np.ndarray:
+        """Which points (n, 2) lie inside the drivable area.
+
+        A point within ``tol`` [m] (along x or y) of a drivable polygon counts as inside: SUMO's
+        lane shapes leave ~1 cm seams between neighbouring lanes, and an aisle's centre line
+        runs exactly along one.
+        """
         pts = np.atleast_2d(np.asarray(points, dtype=float))
         inside = np.zeros(len(pts), dtype=bool)
-        for poly in self.drivable:
-            inside |= points_in_polygon(pts, poly)
+        for dx, dy in ((0.0, 0.0), (tol, 0.0), (-tol, 0.0), (0.0, tol), (0.0, -tol)):
+            shifted = pts + np.array([dx, dy])
+            for poly in self.drivable:
+                inside |= points_in_polygon(shifted, poly)
         return inside
 
 
