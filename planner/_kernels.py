@@ -89,6 +89,31 @@ def log_gauss_seidel(w, fixed, tol, max_iter):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def lowest_neighbour(pot, blocked, i, j):  # pragma: no cover - compiled
+    """The 8-neighbour of cell (i, j) with the lowest potential strictly below its own, never
+    cutting a blocked corner; (-1, -1) where there is none (a flat spot or a local minimum)."""
+    best = pot[j, i]
+    bi = -1
+    bj = -1
+    for dj in range(-1, 2):
+        for di in range(-1, 2):
+            if di == 0 and dj == 0:
+                continue
+            ni = i + di
+            nj = j + dj
+            if blocked[nj, ni]:
+                continue
+            if di != 0 and dj != 0 and (blocked[j, ni] or blocked[nj, i]):
+                continue
+            p = pot[nj, ni]
+            if p < best:
+                best = p
+                bi = ni
+                bj = nj
+    return bi, bj
+
+
+@njit(cache=True)
 def descend_cells(pot, blocked, si, sj, goal, max_steps):  # pragma: no cover - compiled
     """Steepest descent on pot over 8 neighbours, strictly decreasing, no corner cutting.
 
@@ -104,24 +129,7 @@ def descend_cells(pot, blocked, si, sj, goal, max_steps):  # pragma: no cover - 
     while k < max_steps:
         if goal[j, i]:
             return out[:k], True
-        best = pot[j, i]
-        bi = -1
-        bj = -1
-        for dj in range(-1, 2):
-            for di in range(-1, 2):
-                if di == 0 and dj == 0:
-                    continue
-                ni = i + di
-                nj = j + dj
-                if blocked[nj, ni]:
-                    continue
-                if di != 0 and dj != 0 and (blocked[j, ni] or blocked[nj, i]):
-                    continue
-                p = pot[nj, ni]
-                if p < best:
-                    best = p
-                    bi = ni
-                    bj = nj
+        bi, bj = lowest_neighbour(pot, blocked, i, j)
         if bi < 0:
             return out[:k], False
         i = bi
@@ -190,24 +198,7 @@ def descent_success_all(pot, blocked, goal):  # pragma: no cover - compiled
                 path_i[n] = i
                 path_j[n] = j
                 n += 1
-                best = pot[j, i]
-                bi = -1
-                bj = -1
-                for dj in range(-1, 2):
-                    for di in range(-1, 2):
-                        if di == 0 and dj == 0:
-                            continue
-                        ni = i + di
-                        nj = j + dj
-                        if blocked[nj, ni]:
-                            continue
-                        if di != 0 and dj != 0 and (blocked[j, ni] or blocked[nj, i]):
-                            continue
-                        p = pot[nj, ni]
-                        if p < best:
-                            best = p
-                            bi = ni
-                            bj = nj
+                bi, bj = lowest_neighbour(pot, blocked, i, j)
                 if bi < 0:
                     result = 2
                     break
