@@ -20,6 +20,7 @@ import numpy as np
 
 from control import (
     Command,
+    Decision,
     FuzzyAvoider,
     NNTracker,
     PurePursuit,
@@ -363,7 +364,7 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
         held: set[str] = set()
         progress = 0
         cmd = Command(0.0, 0.0)
-        decision = None
+        decision = Decision(mode="NN", blend=0.0, reason="clear")  # replaced at k == 0
         nn_cmd = fc_cmd = cmd
         fired = True
         mark_index = 0
@@ -459,7 +460,6 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
             )
             pos_err = float(np.linalg.norm(centre - goal_centre))
             head_err = abs(wrap(state.psi - goal_heading))
-            assert decision is not None  # set at k == 0
             steps.append(
                 (
                     k,

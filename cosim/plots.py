@@ -14,6 +14,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
+from cosim.errors import RunDirError  # noqa: E402
+
 if TYPE_CHECKING:
     from cosim.result import RunResult
 
@@ -191,7 +193,10 @@ def run_figures(result: RunResult, out: Path) -> list[Path]:
     steps = result.steps
     tracks = result.tracks
     written = []
-    assert raw is not None
+    if raw is None:
+        raise RunDirError(
+            "run figures need the in-memory run (lot geometry): draw them when simulating"
+        )
     geometry = raw.built.geometry
     first = tracks[(tracks["step"] == tracks["step"].min()) & tracks["parked"]]
     parked = _rects_from_tracks(first)
