@@ -230,9 +230,8 @@ def wrap(angle: float) -> float:
 
 def goal_pose(bay: Bay, params: VehicleParams) -> tuple[np.ndarray, float]:
     """Rear-axle target [m] and heading [rad] of the ego standing centred, nose-in, in ``bay``."""
-    h = float(bay.heading)
-    centre = np.asarray(bay.centre, dtype=float)
-    return centre - params.rear_to_centre * np.array([math.cos(h), math.sin(h)]), h
+    pose = bay.parked_pose(params.length, params.rear_overhang)
+    return np.array([pose.x, pose.y]), pose.psi
 
 
 def make_plan(geometry: Any, scenario: Scenario, parked: np.ndarray, config: RunConfig) -> Plan:
