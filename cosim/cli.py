@@ -129,6 +129,15 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _figures(args: argparse.Namespace) -> int:
+    from cosim.result import draw_figures
+
+    for run_dir in args.run_dirs:
+        for path in draw_figures(Path(run_dir)):
+            print(path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
@@ -158,6 +167,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--force", action="store_true", help="replace a non-empty --out")
     p.set_defaults(func=_run)
+
+    p = sub.add_parser("figures", help="redraw the figures of run folders (e.g. batch runs)")
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="folders written by 'run'")
+    p.set_defaults(func=_figures)
 
     p = sub.add_parser("train-nn", help="train the NN tracker reproducibly (CPU, minutes)")
     p.add_argument("--seed", type=int, default=0)

@@ -14,8 +14,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
-from cosim.errors import RunDirError  # noqa: E402
-
 if TYPE_CHECKING:
     from cosim.result import RunResult
 
@@ -186,23 +184,17 @@ def plan_figures(
     return written
 
 
-def run_figures(result: RunResult, out: Path) -> list[Path]:
+def run_figures(result: RunResult, out: Path, geometry: Any, goal_bay: str) -> list[Path]:
     """Simulated navigation (Figs. 7/11) and control type / turning angle / acceleration."""
     out.mkdir(parents=True, exist_ok=True)
-    raw = result.raw
     steps = result.steps
     tracks = result.tracks
     written = []
-    if raw is None:
-        raise RunDirError(
-            "run figures need the in-memory run (lot geometry): draw them when simulating"
-        )
-    geometry = raw.built.geometry
     first = tracks[(tracks["step"] == tracks["step"].min()) & tracks["parked"]]
     parked = _rects_from_tracks(first)
 
     fig, ax = plt.subplots(figsize=(11, 7))
-    _lot(ax, geometry, parked, raw.scenario.goal_bay)
+    _lot(ax, geometry, parked, goal_bay)
     ax.plot(result.path[:, 0], result.path[:, 1], "--", color="0.4", lw=1.2, label="planned path")
     ax.plot(result.marks[:, 0], result.marks[:, 1], "o", color="0.4", ms=2.5)
     for _vid, g in tracks[~tracks["parked"]].groupby("id", sort=True):

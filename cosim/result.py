@@ -20,7 +20,7 @@ import pandas as pd
 
 from cosim.errors import RunDirError
 from cosim.loop import STEP_COLUMNS, TRACK_COLUMNS, RawRun, RunConfig, run_scenario
-from sumo_net import Scenario, resolve_scenario
+from sumo_net import Scenario, build, load_scenario, resolve_scenario, scenario_to_toml
 
 
 @dataclass
@@ -82,10 +82,15 @@ def write_run(
         (tmp / "summary.json").write_text(
             json.dumps(result.summary, indent=2, default=_json_default) + "\n"
         )
+        if result.raw is not None:
+            # the scenario travels with its run: `parkcosim run DIR/scenario.toml` repeats it and
+            # `parkcosim figures DIR` redraws the figures
+            (tmp / "scenario.toml").write_text(scenario_to_toml(result.raw.scenario))
         if figures and result.raw is not None:
             from cosim import plots  # matplotlib only when figures are asked for
 
-            plots.run_figures(result, tmp / "figures")
+            raw = result.raw
+            plots.run_figures(result, tmp / "figures", raw.built.geometry, raw.scenario.goal_bay)
         if out_dir.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old.", dir=out_dir.parent))
             os.replace(out_dir, old / "run")
@@ -151,3 +156,33 @@ def run_to_dir(
     result = simulate(ref, config)
     write_run(result, Path(out_dir), force=force, figures=figures)
     return result.summary
+
+
+def draw_figures(run_dir: Path) -> list[Path]:
+    """Redraw a run folder's figures from its files (the lot is rebuilt from ``scenario.toml``).
+
+    The figures are drawn into a temporary sibling folder and swapped in at the end, so a failure
+    leaves the run's existing figures as they were.
+    """
+    run_dir = Path(run_dir)
+    result = read_run(run_dir)
+    toml = run_dir / "scenario.toml"
+    if not toml.is_file():
+        raise RunDirError(
+            f"{run_dir} has no scenario.toml (written by runs since this version); rerun it with "
+            "'parkcosim run' to get figures"
+        )
+    from cosim import plots  # matplotlib only when figures are asked for
+
+    scenario = load_scenario(toml)
+    with tempfile.TemporaryDirectory(prefix="parkcosim-fig-") as tmp:
+        geometry = build(scenario, Path(tmp) / "sumo").geometry
+        staged = Path(tmp) / "figures"
+        written = plots.run_figures(result, staged, geometry, scenario.goal_bay)
+        target = run_dir / "figures"
+        old = Path(tempfile.mkdtemp(prefix=".figures.old.", dir=run_dir))
+        if target.exists():
+            os.replace(target, old / "figures")
+        shutil.move(str(staged), str(target))
+        shutil.rmtree(old, ignore_errors=True)
+    return [target / p.name for p in written]

@@ -167,3 +167,26 @@ def test_adapter_places_the_ego_where_our_state_says(tmp_path):
         traffic = sim.traffic()
         assert "ego" not in traffic.ids
         assert traffic.parked.all() and len(traffic) == len(scenario.occupied)
+
+
+def test_run_folder_carries_its_scenario_and_redraws_figures(tmp_path):
+    out = tmp_path / "r"
+    run_to_dir("random:17", out, seed=0, policy="smooth", figures=False)
+    assert not (out / "figures").exists()
+    # the stored scenario repeats the run exactly
+    again = simulate(str(out / "scenario.toml"), RunConfig(seed=0, policy="smooth"))
+    pd.testing.assert_frame_equal(again.steps, read_run(out).steps)
+    # figures drawn afterwards from the folder alone; the run's files are untouched
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    proc = subprocess.run(
+        [sys.executable, "-m", "cosim", "figures", str(out)], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    for name in ("navigation.png", "controls.png"):
+        assert (out / "figures" / name).stat().st_size > 10_000
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    # a folder that is not a run: a one-line error
+    proc = subprocess.run(
+        [sys.executable, "-m", "cosim", "figures", str(tmp_path)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2 and "not a run folder" in proc.stderr
