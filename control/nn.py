@@ -6,7 +6,8 @@ At run time it is evaluated in numpy from the loaded weights (a few microseconds
 mark index and terminal logic (brake at the last mark, ``done`` once standing) are those of
 :class:`control.pursuit.MarkTracker`.
 
-Weights ship as ``control/data/tracker.pt`` (a torch ``state_dict``) next to ``tracker.json``
+Weights ship as ``control/data/tracker.pt`` (a torch ``state_dict``), the same arrays as
+``tracker.npz`` (what is loaded at run time: no torch import), and ``tracker.json``
 (architecture, the configs that produced them and the held-out metrics).
 """
 
@@ -104,6 +105,13 @@ def mlp_forward(layers: list[tuple[FloatArray, FloatArray]], feats: FloatArray) 
     return h
 
 
+def _as_array(t: Any) -> FloatArray:
+    """A torch tensor or a numpy array as float64 numpy."""
+    if hasattr(t, "detach"):
+        t = t.detach().cpu().numpy()
+    return np.asarray(t, dtype=np.float64)
+
+
 def _layers_from_state_dict(state: dict[str, Any]) -> list[tuple[FloatArray, FloatArray]]:
     """``net.{i}.weight`` / ``net.{i}.bias`` pairs (an ``nn.Sequential`` named ``net``) in order."""
     idx = sorted(
@@ -114,8 +122,8 @@ def _layers_from_state_dict(state: dict[str, Any]) -> list[tuple[FloatArray, Flo
     layers = []
     for i in idx:
         try:
-            w = np.asarray(state[f"net.{i}.weight"].detach().cpu().numpy(), dtype=np.float64)
-            b = np.asarray(state[f"net.{i}.bias"].detach().cpu().numpy(), dtype=np.float64)
+            w = _as_array(state[f"net.{i}.weight"])
+            b = _as_array(state[f"net.{i}.bias"])
         except (KeyError, AttributeError) as exc:
             raise ControlError(f"weights file lacks a proper tensor for layer {i}: {exc}") from exc
         layers.append((w, b))
@@ -135,7 +143,17 @@ def _load_bytes(pt: bytes, meta_text: str, source: str) -> tuple[list, dict[str,
         meta = json.loads(meta_text)
     except json.JSONDecodeError as exc:
         raise ControlError(f"tracker config {source} is not valid JSON ({exc}); retrain") from exc
-    import torch  # imported lazily: only loading needs it
+    if source.endswith(".npz"):  # the same state_dict as plain arrays: no torch import
+        try:
+            with np.load(io.BytesIO(pt), allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+        except (OSError, ValueError) as exc:
+            raise ControlError(
+                f"cannot read tracker weights {source} ({exc}); the file is corrupt - retrain "
+                "with `parkcosim train-nn --out FILE`"
+            ) from exc
+        return _layers_from_state_dict(arrays), meta
+    import torch  # imported lazily: only loading a .pt needs it (~0.8 s)
 
     try:
         state = torch.load(io.BytesIO(pt), map_location="cpu", weights_only=True)
@@ -166,7 +184,8 @@ class NNTracker(MarkTracker):
 
     @classmethod
     def load(cls, weights: Path | str, params: VehicleParams | None = None) -> NNTracker:
-        """Load ``weights`` (``.pt``) and the ``.json`` next to it (same stem)."""
+        """Load ``weights`` (``.pt``, or the same arrays as ``.npz``) and the ``.json`` next to
+        it (same stem)."""
         pt_path = Path(weights)
         json_path = pt_path.with_suffix(".json")
         for p in (pt_path, json_path):
@@ -180,16 +199,21 @@ class NNTracker(MarkTracker):
 
     @classmethod
     def load_default(cls, params: VehicleParams | None = None) -> NNTracker:
-        """Load the weights shipped in the package (``control/data/tracker.pt``), offline."""
+        """Load the weights shipped in the package (``control/data/tracker.npz``, the arrays of
+        ``tracker.pt``, so that no torch import is needed), offline."""
         base = importlib.resources.files("control").joinpath("data")
-        pt, js = base.joinpath("tracker.pt"), base.joinpath("tracker.json")
-        if not (pt.is_file() and js.is_file()):
-            raise ControlError(
-                "the shipped tracker weights control/data/tracker.pt/.json are missing from the "
-                "installation; reinstall parkcosim or run `parkcosim train-nn`"
-            )
-        layers, meta = _load_bytes(pt.read_bytes(), js.read_text(), "control/data/tracker.pt")
-        return cls._from_meta(layers, meta, params)
+        js = base.joinpath("tracker.json")
+        for name in ("tracker.npz", "tracker.pt"):
+            weights = base.joinpath(name)
+            if weights.is_file() and js.is_file():
+                layers, meta = _load_bytes(
+                    weights.read_bytes(), js.read_text(), f"control/data/{name}"
+                )
+                return cls._from_meta(layers, meta, params)
+        raise ControlError(
+            "the shipped tracker weights control/data/tracker.npz (or .pt) and .json are missing "
+            "from the installation; reinstall parkcosim or run `parkcosim train-nn`"
+        )
 
     @classmethod
     def _from_meta(

@@ -435,6 +435,8 @@ def train(
             out.parent.mkdir(parents=True, exist_ok=True)
             state = {k: v.detach().float().clone() for k, v in net.state_dict().items()}
             torch.save(state, out)
+            # the same arrays for loading without torch (see NNTracker.load_default)
+            np.savez(out.with_suffix(".npz"), **{k: v.numpy() for k, v in state.items()})
             meta = {
                 "format": "parkcosim NN tracker v1",
                 "features": list(FEATURE_NAMES),

@@ -68,6 +68,29 @@ def test_missing_and_corrupt_weights_raise_control_error(tmp_path: Path) -> None
         NNTracker.load(tmp_path / "js.pt")
 
 
+def test_npz_weights_equal_the_torch_ones_and_load_without_torch(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    base = importlib_data()
+    pt = NNTracker.load(base / "tracker.pt")
+    npz = NNTracker.load(base / "tracker.npz")
+    assert len(pt.layers) == len(npz.layers)
+    for (w0, b0), (w1, b1) in zip(pt.layers, npz.layers, strict=True):
+        np.testing.assert_array_equal(w0, w1)
+        np.testing.assert_array_equal(b0, b1)
+    code = (
+        "import sys; from control import NNTracker; NNTracker.load_default(); "
+        "print('torch' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+    (tmp_path / "bad.json").write_text((base / "tracker.json").read_text())
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    with pytest.raises(ControlError, match="corrupt"):
+        NNTracker.load(tmp_path / "bad.npz")
+
+
 def importlib_data() -> Path:
     import importlib.resources
 
