@@ -448,8 +448,9 @@ def _run(scenario: Scenario, config: RunConfig, work_dir: Path) -> RawRun:
                     t_p = time.perf_counter()
                     if plan.replan((state.x, state.y)):
                         path, progress = plan.path, 0
-                    timers["planner"] += time.perf_counter() - t_p
-                    t_c -= time.perf_counter() - t_p
+                    replan_s = time.perf_counter() - t_p
+                    timers["planner"] += replan_s
+                    t_c += replan_s  # not the controllers' time
                 nearest_sonar = float(car_ranges.min())
                 nearest_wall = float(wall_ranges.min())
             timers["controllers"] += time.perf_counter() - t_c
