@@ -35,6 +35,8 @@ class PullOut:
         self.wait = 0.0  # [s] paused on the lane
         self.hidden = False  # True in the step the twin is inserted (its position is not real yet)
         self._curve = self._build_curve(geometry)
+        seg = np.linalg.norm(np.diff(self._curve, axis=0), axis=1)
+        self._cum = np.concatenate([[0.0], np.cumsum(seg)])  # [m] arc length at each sample
 
     def _build_curve(self, geometry: Any) -> np.ndarray:
         """Body-centre positions (k, 2) from the bay to the lane, sampled every 5 cm."""
@@ -68,8 +70,7 @@ class PullOut:
 
     def _pose(self) -> tuple[np.ndarray, float]:
         """Body centre and heading [rad] at the current arc length."""
-        seg = np.linalg.norm(np.diff(self._curve, axis=0), axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        cum = self._cum
         s = min(self.s, cum[-1])
         i = int(min(np.searchsorted(cum, s), len(cum) - 1))
         j = max(i, 1)
@@ -80,7 +81,7 @@ class PullOut:
     @property
     def total(self) -> float:
         """Length of the reversing curve [m]."""
-        return float(np.linalg.norm(np.diff(self._curve, axis=0), axis=1).sum())
+        return float(self._cum[-1])
 
     def update(self, sim: Any, t: float, ego_rect: np.ndarray) -> None:
         """Advance the pull-out by one SUMO step at run time ``t`` [s]."""
