@@ -25,7 +25,7 @@ class VehicleParams:
     max_accel: float = 1.5  # [m/s^2]
     max_decel: float = 4.0  # [m/s^2] (a positive number)
     max_speed: float = 3.0  # [m/s] forward, car-park pace
-    max_reverse_speed: float = 1.0  # [m/s] (a positive number; reversing is reserved for later)
+    max_reverse_speed: float = 1.0  # [m/s] (a positive number; the reverse gear's speed limit)
 
     def __post_init__(self) -> None:
         for name in (

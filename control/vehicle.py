@@ -4,9 +4,16 @@ Integration per controller period ``dt`` (zero-order hold on the command):
 
 1. the wheel angle moves towards the commanded angle at most ``max_steer_rate * dt`` and stays
    within ``+-max_steer`` (the actuator reaches its new angle at the start of the period);
-2. the acceleration is clipped to ``[-max_decel, max_accel]`` and the speed to its allowed range
-   (``[0, max_speed]`` forward only; ``[-max_reverse_speed, max_speed]`` with ``allow_reverse``);
-   the distance travelled is integrated exactly, including reaching a speed limit mid-period;
+2. the acceleration is clipped to ``[-max_decel, max_accel]`` and the speed to its allowed range;
+   the distance travelled is integrated exactly, including reaching a speed limit mid-period.
+   The ``gear`` selects the range and the sense of the acceleration: ``gear=+1`` (the default)
+   drives forward, speed in ``[0, max_speed]``, ``dv/dt = accel``; ``gear=-1`` reverses, speed in
+   ``[-max_reverse_speed, 0]``, ``dv/dt = -accel`` - so in either gear a positive ``accel`` speeds
+   the car up in its direction of travel and a negative one brakes it, and braking stops the car
+   at ``v = 0`` instead of driving it off the other way (a gear change is the tracker's business,
+   at a standstill). The older ``allow_reverse=True`` (forward gear only) keeps its meaning:
+   speed in ``[-max_reverse_speed, max_speed]`` with ``dv/dt = accel``, so braking runs through
+   zero into reverse;
 3. the rear-axle centre moves along the exact circular arc of curvature ``tan(steer) / wheelbase``
    (a straight line for zero steer), written with the chord formula so that it is exact and stable
    for every curvature.
@@ -40,6 +47,20 @@ def _check_dt(dt: float) -> None:
         raise ControlError(f"dt must be a positive number of seconds, got {dt!r}")
 
 
+def _check_gear(gear: ArrayLike, allow_reverse: bool) -> FloatArray:
+    """Gear(s) as floats +-1; anything else, or reverse gear with ``allow_reverse``, raises."""
+    g = np.asarray(gear, dtype=float)
+    if not np.all((g == 1.0) | (g == -1.0)):
+        raise ControlError(f"gear must be +1 (forward) or -1 (reverse), got {gear!r}")
+    if allow_reverse and np.any(g < 0):
+        raise ControlError(
+            "allow_reverse=True is the forward gear's old 'speed may go negative' switch; with "
+            "gear=-1 leave it False (the reverse gear already limits the speed to "
+            "[-max_reverse_speed, 0])"
+        )
+    return g
+
+
 def step_arrays(
     x: ArrayLike,
     y: ArrayLike,
@@ -52,10 +73,12 @@ def step_arrays(
     params: VehicleParams,
     *,
     allow_reverse: bool = False,
+    gear: ArrayLike = 1,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """Advance arrays of states by one period ``dt`` [s]; returns ``(x, y, psi, v, steer)``.
 
-    All inputs broadcast against each other. Non-finite commands raise :class:`ControlError`.
+    All inputs (``gear`` too: +1 forward, -1 reverse, see the module docstring) broadcast against
+    each other. Non-finite commands and bad gears raise :class:`ControlError`.
     """
     _check_dt(dt)
     cs = np.asarray(cmd_steer, dtype=float)
@@ -67,9 +90,11 @@ def step_arrays(
     x0 = np.asarray(x, dtype=float)
     y0 = np.asarray(y, dtype=float)
     psi0 = np.asarray(psi, dtype=float)
+    g = _check_gear(gear, allow_reverse)
+    # work in u = g * v, the speed along the direction of travel of the gear (u = v forward)
     v_lo = -params.max_reverse_speed if allow_reverse else 0.0  # [m/s]
-    v_hi = params.max_speed  # [m/s]
-    v0 = _clip(np.asarray(v, dtype=float), v_lo, v_hi)
+    v_hi = np.where(g > 0, params.max_speed, params.max_reverse_speed)  # [m/s]
+    v0 = _clip(g * np.asarray(v, dtype=float), v_lo, v_hi)
     d0 = _clip(np.asarray(steer, dtype=float), -params.max_steer, params.max_steer)
 
     # 1. steering actuator: rate limit, then angle limit
@@ -87,6 +112,8 @@ def step_arrays(
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         t_sat = np.where(saturated, _clip((bound - v0) / safe_a, 0.0, dt), dt)  # [s]
     s = v0 * t_sat + 0.5 * a * t_sat**2 + np.where(saturated, bound * (dt - t_sat), 0.0)  # [m]
+    s = g * s  # signed distance along the heading (exact: g is +-1)
+    v1 = g * v1
 
     # 3. exact arc: heading change kappa * s, chord of length s * sinc(dpsi / 2) at psi + dpsi / 2
     kappa = np.tan(d1) / params.wheelbase  # [1/m]
@@ -106,8 +133,12 @@ def step_vehicle(
     params: VehicleParams,
     *,
     allow_reverse: bool = False,
+    gear: int = 1,
 ) -> VehicleState:
-    """Advance one state by one controller period ``dt`` [s] with all limits applied (pure)."""
+    """Advance one state by one controller period ``dt`` [s] with all limits applied (pure).
+
+    ``gear`` +1 (forward, the default) or -1 (reverse): see the module docstring.
+    """
     x, y, psi, v, d = step_arrays(
         state.x,
         state.y,
@@ -119,6 +150,7 @@ def step_vehicle(
         dt,
         params,
         allow_reverse=allow_reverse,
+        gear=gear,
     )
     return VehicleState(x=float(x), y=float(y), psi=float(psi), v=float(v), steer=float(d))
 

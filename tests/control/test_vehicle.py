@@ -145,3 +145,47 @@ def test_footprint_and_front_point() -> None:
     xs, ys = fp[:, 0], fp[:, 1]
     area = 0.5 * abs(np.dot(xs, np.roll(ys, -1)) - np.dot(ys, np.roll(xs, -1)))
     assert area == pytest.approx(P.length * P.width)
+
+
+def test_reverse_gear_limits_speed_and_brakes_to_zero() -> None:
+    # accel counts along the direction of travel: +accel speeds up backwards
+    s = VehicleState(0, 0, 0, 0.0, 0)
+    for _ in range(40):
+        s = step_vehicle(s, Command(0.0, 1.5), 0.1, P, gear=-1)
+        assert -P.max_reverse_speed <= s.v <= 0.0
+    assert s.v == -P.max_reverse_speed and s.x < -3.0 and s.y == 0.0
+    # braking in reverse stops at v = 0 and does not drive off forwards
+    for _ in range(10):
+        s = step_vehicle(s, Command(0.0, -4.0), 0.1, P, gear=-1)
+        assert s.v <= 0.0
+    assert s.v == 0.0
+    x_stop = s.x
+    s = step_vehicle(s, Command(0.0, -4.0), 0.1, P, gear=-1)
+    assert s.x == x_stop
+    # a forward speed is clipped to 0 when stepping in reverse
+    s = step_vehicle(VehicleState(0, 0, 0, 0.5, 0), Command(0.0, 0.0), 0.1, P, gear=-1)
+    assert s.v == 0.0 and s.x == 0.0
+
+
+def test_reverse_gear_arc_turns_the_other_way() -> None:
+    # reversing with left steer: the rear axle moves back and the heading turns clockwise
+    s = VehicleState(0, 0, 0, -1.0, 0.3)
+    s = step_vehicle(s, Command(0.3, 0.0), 0.5, P, gear=-1)
+    assert s.psi == pytest.approx(-0.5 * math.tan(0.3) / P.wheelbase, rel=1e-12)
+    assert s.x < 0 and s.y > 0
+
+
+def test_forward_gear_is_the_old_default_and_bad_gears_raise() -> None:
+    rng = np.random.default_rng(5)
+    n = 30
+    x, y, psi = rng.normal(size=n), rng.normal(size=n), rng.uniform(-3, 3, n)
+    v, d = rng.uniform(0, 3, n), rng.uniform(-0.6, 0.6, n)
+    cs, ca = rng.uniform(-1, 1, n), rng.uniform(-5, 3, n)
+    a = step_arrays(x, y, psi, v, d, cs, ca, 0.1, P)
+    b = step_arrays(x, y, psi, v, d, cs, ca, 0.1, P, gear=np.ones(n))
+    for u, w in zip(a, b, strict=True):
+        assert np.array_equal(u, w)
+    with pytest.raises(ControlError, match="gear"):
+        step_vehicle(VehicleState(0, 0, 0), Command(0, 0), 0.1, P, gear=0)
+    with pytest.raises(ControlError, match="allow_reverse"):
+        step_vehicle(VehicleState(0, 0, 0), Command(0, 0), 0.1, P, gear=-1, allow_reverse=True)
