@@ -12,14 +12,24 @@ from typing import Any
 from cosim.errors import CosimError, RunDirError, SimulationError
 
 _LAZY = {
-    "SumoAdapter": "cosim.adapter",
-    "RunConfig": "cosim.loop",
-    "run_scenario": "cosim.loop",
-    "RunResult": "cosim.result",
-    "read_run": "cosim.result",
-    "run_to_dir": "cosim.result",
-    "simulate": "cosim.result",
-    "write_run": "cosim.result",
+    "SumoAdapter": "cosim.world.adapter",
+    "ParkingSim": "cosim.world.sim",
+    "Observation": "cosim.world.observation",
+    "Events": "cosim.world.observation",
+    "Context": "cosim.world.observation",
+    "RunConfig": "cosim.config",
+    "Driver": "cosim.drivers.base",
+    "Action": "cosim.drivers.base",
+    "DriverRecord": "cosim.drivers.base",
+    "PaperDriver": "cosim.drivers.paper",
+    "PursuitDriver": "cosim.drivers.simple",
+    "ScriptedDriver": "cosim.drivers.simple",
+    "run_scenario": "cosim.runs.loop",
+    "RunResult": "cosim.runs.frames",
+    "read_run": "cosim.runs.result",
+    "run_to_dir": "cosim.runs.result",
+    "simulate": "cosim.runs.result",
+    "write_run": "cosim.runs.result",
 }
 
 __all__ = ["CosimError", "RunDirError", "SimulationError", *_LAZY]

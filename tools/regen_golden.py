@@ -17,8 +17,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from cosim.analysis import METRIC_DOCS
-from cosim.batch import make_specs, run_batch
+from cosim.runs.analysis import METRIC_DOCS
+from cosim.runs.batch import make_specs, run_batch
 
 REPO = Path(__file__).resolve().parents[1]
 GOLDEN_FILE = REPO / "tests" / "golden" / "metrics.json"

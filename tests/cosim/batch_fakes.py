@@ -97,8 +97,8 @@ def pure_pursuit_run_to_dir(
     figures: bool = True,
 ) -> dict[str, Any]:
     """The real :func:`cosim.run_to_dir` with the pure-pursuit tracker (no NN weights needed)."""
-    from cosim.loop import RunConfig
-    from cosim.result import run_to_dir
+    from cosim.config import RunConfig
+    from cosim.runs.result import run_to_dir
 
     config = RunConfig(seed=seed, policy=policy, tracker="pure-pursuit")
     return run_to_dir(ref, out_dir, force=force, figures=figures, config=config)

@@ -10,7 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.analysis import (
+from cosim.errors import CosimError, RunDirError
+from cosim.runs.analysis import (
     METRIC_DOCS,
     AnalysisError,
     expand_run_dirs,
@@ -19,7 +20,6 @@ from cosim.analysis import (
     policy_summary,
     run_metrics,
 )
-from cosim.errors import CosimError, RunDirError
 
 
 def make_steps(

@@ -16,7 +16,8 @@ from types import ModuleType
 import pandas as pd
 import pytest
 
-from cosim.batch import (
+from cosim.errors import CosimError
+from cosim.runs.batch import (
     BatchError,
     RunSpec,
     dask_address,
@@ -26,7 +27,6 @@ from cosim.batch import (
     parse_scenarios,
     run_batch,
 )
-from cosim.errors import CosimError
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
@@ -157,7 +157,7 @@ KILL_SCRIPT = """
 import sys
 from pathlib import Path
 import batch_fakes
-from cosim.batch import make_specs, parse_scenarios, run_batch
+from cosim.runs.batch import make_specs, parse_scenarios, run_batch
 specs = make_specs(parse_scenarios(sys.argv[2]), ["paper", "smooth"])
 run_batch(specs, Path(sys.argv[1]), workers=2, run_fn={fn}, progress=False)
 """
@@ -268,7 +268,7 @@ def test_cli_batch_analyze_on_finished_runs(
 
 
 def test_compare_table_ratios() -> None:
-    from cosim.cli_batch import compare_table
+    from cosim.cli.batch import compare_table
 
     table = compare_table(
         {"outcome": "reached_goal", "switches": 4, "jerk_rms_mps3": 2.0, "time_to_goal_s": 0.0},

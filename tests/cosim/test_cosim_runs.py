@@ -13,9 +13,9 @@ import pytest
 
 from control import VehicleParams, VehicleState
 from cosim import RunConfig, read_run, run_to_dir, simulate
-from cosim.adapter import SumoAdapter, from_sumo_pose
 from cosim.errors import CosimError
-from cosim.loop import STEP_COLUMNS
+from cosim.runs.recorder import STEP_COLUMNS
+from cosim.world.adapter import SumoAdapter, from_sumo_pose
 from sumo_net import build, builtin_scenario
 
 pytestmark = pytest.mark.sumo

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from control import VehicleParams, VehicleState
-from cosim.adapter import from_sumo_pose, rectangles, to_sumo_pose
-from cosim.geometry import (
+from cosim.world.adapter import from_sumo_pose, rectangles, to_sumo_pose
+from cosim.world.geometry import (
     overlaps,
     path_progress,
     points_in_polygon,

@@ -94,7 +94,7 @@ def test_golden_set_covers_the_issue() -> None:
 @pytest.fixture(scope="module")
 def golden_frame(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], pd.DataFrame]:
     """Run the golden set once (2 worker processes) for every comparison below."""
-    from cosim.batch import make_specs, run_batch
+    from cosim.runs.batch import make_specs, run_batch
 
     doc = load_golden()
     s = doc["set"]

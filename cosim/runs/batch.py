@@ -39,8 +39,8 @@ from typing import Any
 
 import pandas as pd
 
-from cosim.analysis import METRIC_DOCS, run_dir_metrics, tidy_frame
 from cosim.errors import CosimError
+from cosim.runs.analysis import METRIC_DOCS, run_dir_metrics, tidy_frame
 
 POLICIES: tuple[str, ...] = ("paper", "smooth")
 RUNS, FAILED, METRICS = "runs", "failed", "metrics.parquet"
@@ -144,7 +144,7 @@ def _error_dict(exc: BaseException) -> dict[str, str]:
 
 
 def _default_run_fn() -> RunFn:
-    from cosim.result import run_to_dir  # imported in the worker: libsumo, torch live there
+    from cosim.runs.result import run_to_dir  # imported in the worker: libsumo, torch live there
 
     return run_to_dir
 

@@ -10,12 +10,12 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
 from control import ControlError
-from cosim import cli_batch
+from cosim.cli import batch as cli_batch
 from cosim.errors import CosimError
 from planner import PlannerError
 from sumo_net import NetBuildError, ScenarioError
@@ -30,9 +30,10 @@ USER_ERRORS: tuple[type[Exception], ...] = (
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from cosim import plots
-    from cosim.loop import RunConfig, make_plan
-    from cosim.result import ensure_writable
+    from cosim.config import RunConfig
+    from cosim.drivers.plan import make_plan
+    from cosim.runs import plots
+    from cosim.runs.result import ensure_writable
     from sumo_net import build, parked_footprints, resolve_scenario
 
     out = Path(args.out)
@@ -82,8 +83,8 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from cosim.loop import RunConfig
-    from cosim.result import ensure_writable, simulate, write_run
+    from cosim.config import RunConfig
+    from cosim.runs.result import ensure_writable, simulate, write_run
 
     out = Path(args.out)
     ensure_writable(out, args.force)
@@ -111,7 +112,7 @@ def _train(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from control.train import TrainConfig, format_table, train
-    from cosim import plots
+    from cosim.runs import plots
 
     out = Path(args.out)
     config = TrainConfig()
@@ -130,7 +131,7 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _figures(args: argparse.Namespace) -> int:
-    from cosim.result import draw_figures
+    from cosim.runs.result import draw_figures
 
     for run_dir in args.run_dirs:
         for path in draw_figures(Path(run_dir)):
@@ -138,9 +139,16 @@ def _figures(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with our error format: ``parkcosim: error: ...`` on stderr, exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"parkcosim: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="parkcosim",
         description="SUMO co-simulation of car-park navigation (harmonic potential field, "
         "NN tracker, Mamdani fuzzy avoider).",
@@ -193,6 +201,9 @@ def main(argv: list[str] | None = None) -> int:
         result: Any = args.func(args)
     except USER_ERRORS as exc:
         print(f"parkcosim: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file or folder the user named that cannot be read or written
+        print(f"parkcosim: error: {exc}; check the path and its permissions", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("parkcosim: interrupted", file=sys.stderr)

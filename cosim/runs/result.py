@@ -1,4 +1,4 @@
-"""Run results as objects with ``to_pandas()``, and run folders written atomically.
+"""Run folders written atomically, read back, and redrawn; ``simulate``/``run_to_dir``.
 
 A run folder holds ``steps.parquet`` (one row per SUMO step), ``tracks.parquet`` (other cars),
 ``plan.npz`` (path, marks, goal), ``summary.json`` and ``figures/``. It is written into a hidden
@@ -11,41 +11,18 @@ import json
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from cosim.config import RunConfig
 from cosim.errors import RunDirError
-from cosim.loop import STEP_COLUMNS, TRACK_COLUMNS, RawRun, RunConfig, run_scenario
+from cosim.runs.frames import RunResult
+from cosim.runs.loop import run_scenario
+from cosim.runs.recorder import TRACK_COLUMNS
 from sumo_net import Scenario, build, load_scenario, resolve_scenario, scenario_to_toml
-
-
-@dataclass
-class RunResult:
-    """One co-simulation: per-step records, other cars' tracks, the plan and a summary."""
-
-    steps: pd.DataFrame
-    tracks: pd.DataFrame
-    summary: dict[str, Any]
-    path: np.ndarray  # (k, 2) planned rear-axle path [m]
-    marks: np.ndarray  # (m, 3) orientation marks x, y [m], heading [rad]
-    raw: RawRun | None = None  # the in-memory run (grid, field, geometry) when freshly simulated
-
-    def to_pandas(self) -> pd.DataFrame:
-        """The tidy per-step DataFrame."""
-        return self.steps
-
-    @classmethod
-    def from_raw(cls, raw: RawRun) -> RunResult:
-        """Build the DataFrames once, at the end of a run."""
-        steps = pd.DataFrame.from_records(raw.steps, columns=list(STEP_COLUMNS))
-        steps["mode"] = steps["mode"].astype("category")
-        steps["reason"] = steps["reason"].astype(str)
-        tracks = pd.DataFrame.from_records(raw.tracks, columns=list(TRACK_COLUMNS))
-        return cls(steps, tracks, raw.summary, raw.plan.path, raw.plan.marks, raw)
 
 
 def _json_default(value: Any) -> Any:
@@ -57,8 +34,18 @@ def _json_default(value: Any) -> Any:
 
 
 def ensure_writable(out_dir: Path, force: bool) -> None:
-    """Refuse a non-empty folder unless ``force``; raise :class:`RunDirError` saying so."""
+    """Refuse a non-empty folder unless ``force``, or one that cannot be written: raise
+    :class:`RunDirError` saying so (before any simulation is spent on it)."""
     out_dir = Path(out_dir)
+    parent = out_dir.absolute().parent
+    try:  # the folder is written as a temporary sibling: probe exactly that
+        parent.mkdir(parents=True, exist_ok=True)
+        os.rmdir(tempfile.mkdtemp(prefix=f".{out_dir.name}.probe.", dir=parent))
+    except OSError as exc:
+        raise RunDirError(
+            f"cannot write {out_dir}: {exc.strerror or exc} in {parent}; choose an --out in a "
+            "folder you can write"
+        ) from exc
     if out_dir.exists() and not out_dir.is_dir():
         raise RunDirError(f"{out_dir} exists and is not a folder: choose another --out")
     if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
@@ -87,7 +74,7 @@ def write_run(
             # `parkcosim figures DIR` redraws the figures
             (tmp / "scenario.toml").write_text(scenario_to_toml(result.raw.scenario))
         if figures and result.raw is not None:
-            from cosim import plots  # matplotlib only when figures are asked for
+            from cosim.runs import plots  # matplotlib only when figures are asked for
 
             raw = result.raw
             plots.run_figures(result, tmp / "figures", raw.built.geometry, raw.scenario.goal_bay)
@@ -172,7 +159,7 @@ def draw_figures(run_dir: Path) -> list[Path]:
             f"{run_dir} has no scenario.toml (written by runs since this version); rerun it with "
             "'parkcosim run' to get figures"
         )
-    from cosim import plots  # matplotlib only when figures are asked for
+    from cosim.runs import plots  # matplotlib only when figures are asked for
 
     scenario = load_scenario(toml)
     with tempfile.TemporaryDirectory(prefix="parkcosim-fig-") as tmp:

@@ -164,8 +164,8 @@ def entry_tail(
     the most clearance. The winner's clearance is then computed exactly.
     None when none is admissible.
     """
-    from cosim.adapter import rectangles
-    from cosim.geometry import polygon_distances
+    from cosim.world.adapter import rectangles
+    from cosim.world.geometry import polygon_distances
 
     bay = geometry.bay(bay_id)
     goal_pose_ = bay.parked_pose(params.length, params.rear_overhang)

@@ -15,12 +15,14 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
 if TYPE_CHECKING:
-    from cosim.result import RunResult
+    from cosim.runs.frames import RunResult
+    from planner import Field, OccupancyGrid
+    from sumo_net import LotGeometry
 
 MODE_COLOURS = {"NN": "tab:blue", "blend": "tab:purple", "FC": "tab:orange"}
 
 
-def _lot(ax: Any, geometry: Any, parked: np.ndarray, goal_bay: str | None = None) -> None:
+def _lot(ax: Any, geometry: LotGeometry, parked: np.ndarray, goal_bay: str | None = None) -> None:
     """Draw the lot outline, drivable area, bays and parked cars."""
     ax.add_collection(
         PolyCollection(
@@ -56,7 +58,7 @@ def _lot(ax: Any, geometry: Any, parked: np.ndarray, goal_bay: str | None = None
     ax.set_ylabel("y [m]")
 
 
-def _obstacles(ax: Any, grid: Any) -> None:
+def _obstacles(ax: Any, grid: OccupancyGrid) -> None:
     """Occupied (inflated) cells of ``grid`` in dark grey over whatever is drawn below."""
     ax.imshow(
         np.where(grid.occupied, 1.0, np.nan),
@@ -83,10 +85,10 @@ def _display_potential(potential: np.ndarray, occupied: np.ndarray) -> np.ndarra
 def plan_figures(
     out: Path,
     *,
-    geometry: Any,
+    geometry: LotGeometry,
     parked: np.ndarray,
-    grid: Any,
-    field: Any,
+    grid: OccupancyGrid,
+    field: Field,
     path: np.ndarray,
     marks: np.ndarray,
     field_path: np.ndarray,
@@ -184,7 +186,7 @@ def plan_figures(
     return written
 
 
-def run_figures(result: RunResult, out: Path, geometry: Any, goal_bay: str) -> list[Path]:
+def run_figures(result: RunResult, out: Path, geometry: LotGeometry, goal_bay: str) -> list[Path]:
     """Simulated navigation (Figs. 7/11) and control type / turning angle / acceleration."""
     out.mkdir(parents=True, exist_ok=True)
     steps = result.steps
@@ -261,7 +263,7 @@ def loss_curve(losses: list[float], out: Path, title: str = "NN tracker training
 
 
 def _rects_from_tracks(rows: Any) -> np.ndarray:
-    from cosim.adapter import rectangles
+    from cosim.world.adapter import rectangles
 
     if len(rows) == 0:
         return np.zeros((0, 4, 2))

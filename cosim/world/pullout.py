@@ -9,12 +9,12 @@ with ``setRoute`` on the lane it ended on.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
-from cosim.geometry import overlaps
-from sumo_net import LeavingCar
+from cosim.world.adapter import SumoAdapter
+from cosim.world.geometry import overlaps
+from sumo_net import LeavingCar, LotGeometry
 
 REVERSE_SPEED = 1.0  # [m/s] while backing out
 HANDOVER_PAUSE = 1.0  # [s] standing still on the lane before driving off
@@ -23,7 +23,9 @@ HANDOVER_PAUSE = 1.0  # [s] standing still on the lane before driving off
 class PullOut:
     """State machine of one leaving car: parked → reversing → handed over to SUMO."""
 
-    def __init__(self, car: LeavingCar, geometry: Any, params_length: float, params_width: float):
+    def __init__(
+        self, car: LeavingCar, geometry: LotGeometry, params_length: float, params_width: float
+    ):
         self.car = car
         self.bay = geometry.bay(car.bay)
         self.length = params_length  # [m]
@@ -38,7 +40,7 @@ class PullOut:
         seg = np.linalg.norm(np.diff(self._curve, axis=0), axis=1)
         self._cum = np.concatenate([[0.0], np.cumsum(seg)])  # [m] arc length at each sample
 
-    def _build_curve(self, geometry: Any) -> np.ndarray:
+    def _build_curve(self, geometry: LotGeometry) -> np.ndarray:
         """Body-centre positions (k, 2) from the bay to the lane, sampled every 5 cm."""
         h = float(self.bay.heading)
         axis = np.array([math.cos(h), math.sin(h)])
@@ -61,7 +63,7 @@ class PullOut:
         self._lane_dir = lane_dir
         return curve
 
-    def _first_lane(self, geometry: Any) -> str:
+    def _first_lane(self, geometry: LotGeometry) -> str:
         edge = self.car.route[0]
         for lane_id in geometry.lanes:
             if lane_id == edge or lane_id.rsplit("_", 1)[0] == edge:
@@ -83,7 +85,7 @@ class PullOut:
         """Length of the reversing curve [m]."""
         return float(self._cum[-1])
 
-    def update(self, sim: Any, t: float, ego_rect: np.ndarray) -> None:
+    def update(self, sim: SumoAdapter, t: float, ego_rect: np.ndarray) -> None:
         """Advance the pull-out by one SUMO step at run time ``t`` [s]."""
         api = sim.api.vehicle
         dt = sim.step_length

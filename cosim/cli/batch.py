@@ -58,7 +58,7 @@ def _print_frame(frame: pd.DataFrame) -> None:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from cosim.analysis import expand_run_dirs, metrics_frame, policy_summary
+    from cosim.runs.analysis import expand_run_dirs, metrics_frame, policy_summary
 
     dirs = expand_run_dirs(Path(p) for p in args.run_dirs)
     if not dirs:
@@ -88,8 +88,8 @@ def compare_table(paper: dict[str, Any], smooth: dict[str, Any]) -> pd.DataFrame
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from cosim.analysis import run_dir_metrics
-    from cosim.batch import make_specs, run_batch
+    from cosim.runs.analysis import run_dir_metrics
+    from cosim.runs.batch import make_specs, run_batch
 
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="parkcosim-compare-"))
     try:
@@ -123,8 +123,14 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 
 
 def _batch(args: argparse.Namespace) -> int:
-    from cosim.analysis import policy_summary
-    from cosim.batch import make_specs, parse_policies, parse_scenarios, read_metrics, run_batch
+    from cosim.runs.analysis import policy_summary
+    from cosim.runs.batch import (
+        make_specs,
+        parse_policies,
+        parse_scenarios,
+        read_metrics,
+        run_batch,
+    )
 
     specs = make_specs(parse_scenarios(args.scenarios), parse_policies(args.policy), args.seed)
     with _sigterm_as_interrupt():

@@ -1,0 +1,128 @@
+"""The recorder: one plain tuple per SUMO step while a run goes on, the summary at its end.
+
+Records are kept as tuples (cheap to append); pandas builds the DataFrames once, in
+:mod:`cosim.runs.result`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from cosim.drivers.base import Action
+from cosim.world.observation import Events, Observation
+
+STEP_COLUMNS = (
+    "step",
+    "t",
+    "x",
+    "y",
+    "psi",
+    "v",
+    "steer",
+    "accel",
+    "steer_actual",
+    "mode",
+    "blend",
+    "reason",
+    "mark_index",
+    "cross_track_error",
+    "nearest_sonar",
+    "nearest_wall_sonar",
+    "clearance",
+    "boundary_clearance",
+    "conflict",
+    "n_moving",
+    "nn_steer",
+    "nn_accel",
+    "fc_steer",
+    "fc_accel",
+    "fc_fired",
+    "position_error",
+    "heading_error",
+)
+TRACK_COLUMNS = ("step", "t", "id", "x", "y", "psi", "speed", "parked")
+
+
+class Recorder:
+    """Collects the step log and the other cars' tracks (moving cars every step, parked once)."""
+
+    def __init__(self) -> None:
+        self.steps: list[tuple] = []
+        self.tracks: list[tuple] = []
+
+    def record(self, obs: Observation, action: Action) -> None:
+        """One step: what the world showed and what the driver did."""
+        s, cmd, r = obs.ego, action.command, action.record
+        t = round(obs.t, 6)
+        self.steps.append(
+            (
+                obs.step,
+                t,
+                s.x,
+                s.y,
+                s.psi,
+                s.v,
+                cmd.steer,
+                cmd.accel,
+                s.steer,
+                r.mode,
+                r.blend,
+                r.reason,
+                r.mark_index,
+                r.cross_track_error,
+                float(obs.sonar_cars.min()),
+                float(obs.sonar_walls.min()),
+                obs.clearance,
+                obs.boundary_clearance,
+                r.conflict,
+                int(obs.others.moving.sum()),
+                r.nn_steer,
+                r.nn_accel,
+                r.fc_steer,
+                r.fc_accel,
+                r.fc_fired,
+                obs.position_error,
+                obs.heading_error,
+            )
+        )
+        cars = obs.others
+        for i, vid in enumerate(cars.ids):
+            if not cars.parked[i] or obs.step == 0:
+                c = cars.centres[i]
+                self.tracks.append(
+                    (
+                        obs.step,
+                        t,
+                        vid,
+                        c[0],
+                        c[1],
+                        cars.headings[i],
+                        cars.speeds[i],
+                        bool(cars.parked[i]),
+                    )
+                )
+
+    def summary(self, events: Events, dt: float) -> dict[str, Any]:
+        """Outcome and the step-log aggregates (the world and the driver add their own keys)."""
+        c = {name: i for i, name in enumerate(STEP_COLUMNS)}
+        steps = self.steps
+        last = steps[-1]
+        modes = [row[c["mode"]] for row in steps]
+        acting = ["FC" if m != "NN" else "NN" for m in modes]
+        switches = sum(1 for a, b in zip(acting, acting[1:], strict=False) if a != b)
+        return {
+            "outcome": events.outcome or "timeout",
+            "collided_with": events.collision,
+            "no_path_reason": events.no_path,
+            "stalled": events.stalled,
+            "steps": len(steps),
+            "sim_time_s": round(len(steps) * dt, 6),
+            "final_position_error_m": last[c["position_error"]],
+            "final_heading_error_rad": last[c["heading_error"]],
+            "switches": switches,
+            "fc_steps": sum(1 for m in modes if m != "NN"),
+            "min_clearance_m": min(row[c["clearance"]] for row in steps),
+            "min_boundary_clearance_m": min(row[c["boundary_clearance"]] for row in steps),
+            "conflict_steps": sum(1 for row in steps if row[c["conflict"]]),
+            "fc_fallback_steps": sum(1 for row in steps if not row[c["fc_fired"]]),
+        }

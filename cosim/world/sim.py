@@ -1,0 +1,297 @@
+"""The world of one co-simulation: SUMO, the parked and moving cars, the ego's body, its sensors and
+the end conditions, behind ``reset()`` / ``step(command)``.
+
+A driver never touches SUMO. It gets a :class:`Context` once (``sim.context``) and an
+:class:`Observation` every step, and answers with a :class:`control.Command`; the world moves the
+ego with the kinematic model, places it in SUMO with ``moveToXY``, makes traffic yield to it, steps
+SUMO, reads every car, checks collisions with our own geometry, scans the sonar (every controller
+period) and says whether the run has ended (:class:`Events`).
+
+Order inside one step (it fixes the step logs): kinematic step → yielding → ``moveToXY`` →
+``simulationStep`` → pull-outs → read SUMO → velocities → collision check and clearances → sonar
+(on controller ticks) → goal, collision and stall checks.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+from types import TracebackType
+
+import numpy as np
+
+from control import Command, VehicleState, footprint, sonar_scan, step_vehicle
+from cosim.config import RunConfig
+from cosim.errors import SimulationError
+from cosim.world.adapter import SumoAdapter
+from cosim.world.geometry import points_in_polygon, polygon_distances, polygon_segments_distance
+from cosim.world.observation import Context, Events, Observation
+from cosim.world.pullout import PullOut
+from cosim.world.traffic import VelocityEstimator, Yielding
+from sumo_net import BuiltScenario, Pose, Scenario, build
+
+EGO_BODY = (4.5, 1.8)  # [m] length, width the pull-out script keeps clear of (a parked car)
+
+
+def wrap(angle: float) -> float:
+    """Angle wrapped to (-pi, pi] [rad]."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+class ParkingSim:
+    """One scenario in SUMO with an externally driven ego (a context manager).
+
+    ``sim = ParkingSim(scenario, config)``; ``obs = sim.reset(seed=...)``;
+    ``obs, events = sim.step(command)`` until ``events.done``; ``sim.close()`` (or ``with``).
+    ``reset`` builds the SUMO files once (into ``work_dir``, a temporary folder if None) and
+    restarts SUMO on every call, so one object serves many episodes of the same scenario.
+    """
+
+    def __init__(
+        self, scenario: Scenario, config: RunConfig | None = None, work_dir: Path | None = None
+    ) -> None:
+        self.scenario = scenario
+        self.config = config or RunConfig()
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        if work_dir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="parkcosim-")
+            work_dir = Path(self._tmp.name)
+        self.work_dir = Path(work_dir)
+        self.built: BuiltScenario | None = None
+        self._adapter: SumoAdapter | None = None
+        # wall time [s] of the world's parts; drivers keep their own
+        self.timers = {"build": 0.0, "sumo": 0.0, "checks": 0.0, "sensors": 0.0, "kinematics": 0.0}
+        self.events = Events()
+        self._context: Context | None = None
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def __enter__(self) -> ParkingSim:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close SUMO and remove the temporary files (harmless when already closed)."""
+        if self._adapter is not None:
+            try:
+                self._adapter.close()
+            finally:
+                self._adapter = None
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    @property
+    def context(self) -> Context:
+        """What a driver gets once per run (valid after :meth:`reset`)."""
+        if self._context is None:
+            raise SimulationError("the simulation has not been reset: call sim.reset() first")
+        return self._context
+
+    @property
+    def built_scenario(self) -> BuiltScenario:
+        """The SUMO files and lot geometry (valid after :meth:`reset`)."""
+        if self.built is None:
+            raise SimulationError("the scenario has not been built: call sim.reset() first")
+        return self.built
+
+    @property
+    def adapter(self) -> SumoAdapter:
+        """The running SUMO (valid after :meth:`reset`)."""
+        if self._adapter is None:
+            raise SimulationError("SUMO is not running: call sim.reset() first")
+        return self._adapter
+
+    def reset(self, seed: int | None = None) -> Observation:
+        """Start (or restart) SUMO, settle the parked cars, insert the ego; the first observation.
+
+        ``seed`` (default: ``config.seed``) goes to SUMO's ``--seed`` and the sonar's generator.
+        SUMO is closed again if anything here fails.
+        """
+        seed = self.config.seed if seed is None else seed
+        if not isinstance(seed, int) or seed < 0:
+            raise SimulationError(f"seed must be an integer >= 0, got {seed!r}")
+        if self.built is None:
+            t0 = time.perf_counter()
+            self.built = build(self.scenario, self.work_dir)
+            self.timers["build"] += time.perf_counter() - t0
+        if self._adapter is not None:
+            self._adapter.close()
+        try:
+            return self._start(self.built, seed)
+        except BaseException:
+            self.close()
+            raise
+
+    def _start(self, built: BuiltScenario, seed: int) -> Observation:
+        cfg, scenario = self.config, self.scenario
+        t_s = time.perf_counter()
+        self._adapter = SumoAdapter(
+            built.sumocfg_file, seed=seed, step_length=cfg.step_length, gui=cfg.gui
+        )
+        self._adapter.start()
+        self._rng = np.random.default_rng(seed)
+        self._adapter.warm_up({f"parked_{b}" for b in scenario.occupied}, cfg.warmup_max)
+        traffic = self._adapter.traffic()
+        geometry = built.geometry
+        bay = geometry.bay(scenario.goal_bay)
+        goal = bay.parked_pose(cfg.vehicle.length, cfg.vehicle.rear_overhang)
+        start = scenario.ego_start
+        self.state = VehicleState(start.x, start.y, start.psi, 0.0, 0.0)
+        self._context = Context(
+            scenario=scenario,
+            geometry=geometry,
+            config=cfg,
+            vehicle=cfg.vehicle,
+            sonar=cfg.sonar,
+            parked=traffic.rects[traffic.parked],
+            start=self.state,
+            goal=Pose(goal.x, goal.y, goal.psi),
+        )
+        self._adapter.add_ego(self.state, nearest_edge(geometry.lanes, (start.x, start.y)))
+        self._pullouts = [PullOut(car, geometry, *EGO_BODY) for car in scenario.leaving]
+        self._t0 = self._adapter.time
+        self._k = 0
+        self._n_steps = int(round(scenario.timeout / cfg.step_length))
+        self._still = 0
+        self._velocities = VelocityEstimator(cfg.step_length)
+        self._yielding = Yielding()
+        self._boundary = np.asarray(geometry.boundary, dtype=float)
+        self._boundary_segments = np.asarray(geometry.boundary_segments(), dtype=float)
+        self._goal_centre = np.asarray(bay.centre, dtype=float)
+        self._goal_heading = float(bay.heading)
+        n = cfg.sonar.n_beams
+        self._ranges = (np.full(n, cfg.sonar.max_range), np.full(n, cfg.sonar.max_range))
+        self.timers["sumo"] += time.perf_counter() - t_s
+        return self._sense(no_path=None)
+
+    # -- one step ------------------------------------------------------------------------------
+    def step(
+        self, command: Command, gear: int | None = 1, give_up: str | None = None
+    ) -> tuple[Observation, Events]:
+        """Apply ``command`` for one SUMO step; the new observation and what ended, if anything.
+
+        ``gear``: +1 forward, -1 reverse (``command.accel`` is along the direction of travel, the
+        speed stays on the gear's side of 0), None: the signed acceleration decides (an agent's
+        Box action). ``give_up`` is a driver's word that
+        no drivable path exists (its reason): the run ends as ``no_path`` once the ego stands still.
+        """
+        if self.events.done:
+            raise SimulationError(
+                f"the run has ended ({self.events.outcome}): call sim.reset() for a new one"
+            )
+        sim, cfg = self.adapter, self.config
+        t_c = time.perf_counter()
+        if gear is None:  # signed acceleration: v in [-max_reverse_speed, max_speed]
+            self.state = step_vehicle(
+                self.state, command, cfg.step_length, cfg.vehicle, allow_reverse=True
+            )
+        elif gear == 1:
+            self.state = step_vehicle(self.state, command, cfg.step_length, cfg.vehicle)
+        else:  # accel along the gear's direction of travel (see control.vehicle)
+            self.state = step_vehicle(self.state, command, cfg.step_length, cfg.vehicle, gear=gear)
+        self.timers["kinematics"] += time.perf_counter() - t_c
+        t_s = time.perf_counter()
+        self._yielding.update(sim, self._cars, footprint(self.state, cfg.vehicle), cfg)
+        sim.place_ego(self.state)
+        sim.step()
+        self.timers["sumo"] += time.perf_counter() - t_s
+        self._k += 1
+        obs = self._sense(no_path=give_up)
+        return obs, self.events
+
+    def _sense(self, no_path: str | None) -> Observation:
+        """Read SUMO and the ego's surroundings at the current step; set ``self.events``."""
+        cfg, sim, params = self.config, self.adapter, self.config.vehicle
+        t_s = time.perf_counter()
+        t = sim.time - self._t0
+        ego_rect = footprint(self.state, params)
+        for po in self._pullouts:
+            po.update(sim, t, ego_rect)
+        traffic = sim.traffic(skip={p.twin_id for p in self._pullouts if p.hidden})
+        self.timers["sumo"] += time.perf_counter() - t_s
+
+        t_c = time.perf_counter()
+        self._cars = cars = self._velocities(traffic)
+        clear = polygon_distances(ego_rect, cars.rects)
+        clearance = float(clear.min()) if len(clear) else float("inf")
+        boundary_clearance = polygon_segments_distance(ego_rect, self._boundary_segments)
+        outside = ~points_in_polygon(ego_rect, self._boundary)
+        hit = np.nonzero(clear <= 0.0)[0]
+        self.timers["checks"] += time.perf_counter() - t_c
+
+        tick = self._k % cfg.steps_per_control == 0
+        if tick:
+            t_c = time.perf_counter()
+            # cars and walls scanned apart: the supervisor's "too close" looks at cars only
+            # (the lot boundary is mapped, and a parked ego's nose is 0.25 m from it)
+            car_ranges = sonar_scan(self.state, params, cars.rects, None, cfg.sonar, self._rng)
+            segs = self._boundary_segments
+            wall_ranges = sonar_scan(self.state, params, None, segs, cfg.sonar, self._rng)
+            self._ranges = (car_ranges, wall_ranges)
+            self.timers["sensors"] += time.perf_counter() - t_c
+        s = self.state
+        centre = np.array([s.x, s.y]) + params.rear_to_centre * np.array(
+            [math.cos(s.psi), math.sin(s.psi)]
+        )
+        pos_err = float(np.linalg.norm(centre - self._goal_centre))
+        head_err = abs(wrap(s.psi - self._goal_heading))
+        collided = None
+        if len(hit) or outside.any():
+            collided = cars.ids[int(hit[0])] if len(hit) else "lot boundary"
+        self.events = self._end_events(collided, pos_err, head_err, no_path)
+        return Observation(
+            step=self._k,
+            t=round(t, 6),
+            ego=s,
+            goal=self.context.goal,
+            others=cars,
+            sonar=np.minimum(*self._ranges),
+            sonar_cars=self._ranges[0],
+            sonar_walls=self._ranges[1],
+            control_tick=tick,
+            clearance=clearance,
+            boundary_clearance=boundary_clearance,
+            position_error=pos_err,
+            heading_error=head_err,
+        )
+
+    def _end_events(
+        self, collided: str | None, pos_err: float, head_err: float, no_path: str | None
+    ) -> Events:
+        """Goal, collision, no path, stall and timeout at the current step, in that precedence."""
+        cfg = self.config
+        stopped = abs(self.state.v) <= cfg.goal_speed_tol
+        timeout = self._k >= self._n_steps
+        if collided is not None:
+            return Events(collision=collided, timeout=timeout)
+        if pos_err <= cfg.goal_position_tol and head_err <= cfg.goal_heading_tol and stopped:
+            return Events(reached_goal=True, timeout=timeout)
+        if no_path is not None and stopped:
+            return Events(no_path=no_path, timeout=timeout)
+        self._still = self._still + 1 if stopped else 0
+        stall_steps = (
+            math.inf if cfg.stall_time is None else round(cfg.stall_time / cfg.step_length)
+        )
+        return Events(stalled=self._still >= stall_steps, timeout=timeout)
+
+
+def nearest_edge(lanes: dict[str, np.ndarray], point: tuple[float, float]) -> str:
+    """The edge whose centre line passes closest to ``point`` (where the ego is inserted)."""
+    best, best_d = None, math.inf
+    p = np.asarray(point, dtype=float)
+    for edge, line in lanes.items():  # keyed by edge id (one lane per edge)
+        d = float(np.min(np.linalg.norm(np.asarray(line) - p, axis=1)))
+        if d < best_d:
+            best, best_d = edge, d
+    if best is None:
+        raise SimulationError("the lot geometry has no lanes to insert the ego on")
+    return best
