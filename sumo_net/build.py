@@ -12,6 +12,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from sumo_net.area import LANE_WIDTH, RoadPlan, ring_array
 from sumo_net.errors import NetBuildError, ScenarioError
 from sumo_net.geometry import LotGeometry
 from sumo_net.lot import EGO_LENGTH, EGO_WIDTH, LOT_SPEED, Bay, LotSpec
@@ -43,6 +44,8 @@ def warmup_time(scenario: Scenario) -> float:
     With ``departPos="stop"`` SUMO inserts the cars of one lane one per step (measured: 17 steps
     for 16 cars on one lane); the result leaves 5 steps spare and is at least `WARMUP`.
     """
+    if scenario.lot is None:
+        return WARMUP  # a free area has no parked cars to insert
     per_lane: dict[str, int] = {}
     lay = scenario.lot.layout
     by_id = {b.id: b for b in lay.bays}
@@ -109,6 +112,31 @@ def _write_plain(spec: LotSpec, out: Path) -> tuple[Path, Path, Path]:
     return nod, edg, typ
 
 
+def _write_plain_area(plan: RoadPlan, out: Path) -> tuple[Path, Path, Path]:
+    """Plain XML of a free area's road: nodes ``a``, ``b``; edges ``in`` (a -> b), ``out``."""
+    nod, edg, typ = out / "lot.nod.xml", out / "lot.edg.xml", out / "lot.typ.xml"
+    nod.write_text(
+        "<nodes>\n"
+        f'    <node id="a" x="{_a(plan.a[0])}" y="{_a(plan.a[1])}" type="priority"/>\n'
+        f'    <node id="b" x="{_a(plan.b[0])}" y="{_a(plan.b[1])}" type="priority"/>\n'
+        "</nodes>\n"
+    )
+    typ.write_text(
+        "<types>\n"
+        f'    <type id="lane" numLanes="1" speed="{_a(LOT_SPEED)}" width="{_a(LANE_WIDTH)}" '
+        'priority="1" allow="passenger"/>\n'
+        "</types>\n"
+    )
+    lines = ["<edges>"]
+    if plan.two_way:
+        lines.append('    <edge id="in" from="a" to="b" type="lane"/>')
+        lines.append('    <edge id="out" from="b" to="a" type="lane"/>')
+    else:
+        lines.append('    <edge id="in" from="a" to="b" type="lane" spreadType="center"/>')
+    edg.write_text("\n".join([*lines, "</edges>", ""]))
+    return nod, edg, typ
+
+
 def run_netconvert(nod: Path, edg: Path, typ: Path, net: Path) -> None:
     """Run netconvert; NetBuildError with its stderr if it fails or writes no network."""
     cmd = [
@@ -144,19 +172,41 @@ def _lane_polygon(shape: np.ndarray, width: float) -> list[np.ndarray]:
     return out
 
 
-def read_geometry(spec: LotSpec, net_file: Path) -> LotGeometry:
-    """Geometry of the built lot: lanes and junctions from the net file, bays from the layout."""
-    import sumolib
-
-    net = sumolib.net.readNet(str(net_file))
-    lay = spec.layout
+def _net_lanes(net: object) -> tuple[dict[str, np.ndarray], list[np.ndarray]]:
+    """Lane centre lines per edge id and the lanes' rectangles."""
     lanes: dict[str, np.ndarray] = {}
     polys: list[np.ndarray] = []
-    for edge in net.getEdges(withInternal=False):  # internal lanes lie inside junction shapes
+    # internal lanes lie inside junction shapes
+    for edge in net.getEdges(withInternal=False):  # type: ignore[attr-defined]
         for lane in edge.getLanes():
             shape = np.array(lane.getShape(), dtype=float)
             polys += _lane_polygon(shape, lane.getWidth())
             lanes[edge.getID()] = shape
+    return lanes, polys
+
+
+def _bounds(points: np.ndarray, net: object) -> tuple[float, float, float, float]:
+    xmin, ymin, xmax, ymax = net.getBoundary()  # type: ignore[attr-defined]
+    return (
+        float(min(points[:, 0].min(), xmin)),
+        float(min(points[:, 1].min(), ymin)),
+        float(max(points[:, 0].max(), xmax)),
+        float(max(points[:, 1].max(), ymax)),
+    )
+
+
+def read_geometry(
+    spec: LotSpec, net_file: Path, obstacles: tuple[np.ndarray, ...] = ()
+) -> LotGeometry:
+    """Geometry of the built lot: lanes and junctions from the net file, bays from the layout.
+
+    ``obstacles``: the scenario's obstacle polygons, added to the lot's islands.
+    """
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file))
+    lay = spec.layout
+    lanes, polys = _net_lanes(net)
     for node in net.getNodes():
         shape = np.array(node.getShape(), dtype=float)
         if len(shape) >= 3:
@@ -181,16 +231,60 @@ def read_geometry(spec: LotSpec, net_file: Path) -> LotGeometry:
     for arr in polys + list(lanes.values()):
         arr.setflags(write=False)
     b = lay.boundary
-    xmin, ymin, xmax, ymax = net.getBoundary()
-    bounds = (
-        float(min(b[:, 0].min(), xmin)),
-        float(min(b[:, 1].min(), ymin)),
-        float(max(b[:, 0].max(), xmax)),
-        float(max(b[:, 1].max(), ymax)),
-    )
     return LotGeometry(
-        bays=lay.bays, drivable=tuple(polys), boundary=b, bounds=bounds, lanes=lanes, lot=spec
+        bays=lay.bays,
+        drivable=tuple(polys),
+        boundary=b,
+        bounds=_bounds(b, net),
+        lanes=lanes,
+        lot=spec,
+        obstacles=(*lay.islands, *obstacles),
     )
+
+
+def read_area_geometry(
+    area: np.ndarray, obstacles: tuple[np.ndarray, ...], net_file: Path
+) -> LotGeometry:
+    """Geometry of a built free area: the area is the drivable polygon, lanes from the net."""
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file))
+    lanes, _ = _net_lanes(net)
+    for arr in lanes.values():
+        arr.setflags(write=False)
+    return LotGeometry(
+        bays=(),
+        drivable=(area,),
+        boundary=area,
+        bounds=_bounds(area, net),
+        lanes=lanes,
+        obstacles=obstacles,
+    )
+
+
+def _poly(pid: str, ptype: str, ring: np.ndarray, color: str, fill: bool, layer: int) -> str:
+    pts = [*ring, ring[0]] if not fill else list(ring)
+    shape = " ".join(f"{_a(float(x))},{_a(float(y))}" for x, y in pts)
+    extra = "" if fill else ' lineWidth="0.2"'
+    return (
+        f'    <poly id="{pid}" type="{ptype}" color="{color}" fill="{"1" if fill else "0"}" '
+        f'layer="{layer}"{extra} shape="{shape}"/>'
+    )
+
+
+def _polys(geometry: LotGeometry, scenario: Scenario) -> list[str]:
+    """SUMO <poly> shapes: the free area's outline, islands and obstacles (shown by --gui)."""
+    lines = []
+    if scenario.lot is None:
+        lines.append(_poly("area", "area", geometry.boundary, "0.3,0.6,0.3", False, 0))
+    n_islands = len(geometry.obstacles) - len(scenario.obstacles)
+    for i, ring in enumerate(geometry.obstacles):
+        if i < n_islands:
+            lines.append(_poly(f"island_{i}", "island", ring, "0.3,0.6,0.3", True, 1))
+        else:
+            k = i - n_islands
+            lines.append(_poly(f"obstacle_{k}", "obstacle", ring, "0.5,0.5,0.5", True, 1))
+    return lines
 
 
 def _parking_area(bay: Bay, lane_shape: np.ndarray, lane_len: float, pitch: float) -> str:
@@ -217,10 +311,17 @@ def build(scenario: Scenario, out_dir: str | os.PathLike[str]) -> BuiltScenario:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     spec = scenario.lot
-    nod, edg, typ = _write_plain(spec, out)
     net_file = out / "lot.net.xml"
-    run_netconvert(nod, edg, typ, net_file)
-    geometry = read_geometry(spec, net_file)
+    if spec is not None:
+        run_netconvert(*_write_plain(spec, out), net_file)
+        geometry = read_geometry(spec, net_file, scenario.obstacle_polygons)
+    else:
+        plan = scenario.road_plan()
+        if plan is None or scenario.area is None:
+            raise ScenarioError(f"scenario {scenario.name!r} has neither a lot nor an area")
+        run_netconvert(*_write_plain_area(plan, out), net_file)
+        area = ring_array(scenario.area)
+        geometry = read_area_geometry(area, scenario.obstacle_polygons, net_file)
     start = scenario.ego_start
     if not geometry.contains(np.array([[start.x, start.y]]))[0]:
         raise ScenarioError(
@@ -238,7 +339,8 @@ def build(scenario: Scenario, out_dir: str | os.PathLike[str]) -> BuiltScenario:
     for bay in geometry.bays:
         lane = net.getLane(bay.lane)
         shape = np.array(lane.getShape(), dtype=float)
-        lines.append(_parking_area(bay, shape, lane.getLength(), spec.pitch))
+        lines.append(_parking_area(bay, shape, lane.getLength(), spec.pitch if spec else 0.0))
+    lines += _polys(geometry, scenario)
     add_file.write_text("\n".join([*lines, "</additional>", ""]))
 
     route_file = out / "lot.rou.xml"
@@ -281,17 +383,22 @@ def _check_route_in_net(net: object, route: tuple[str, ...], key: str) -> None:
             )
 
 
-def _routes(scenario: Scenario, geometry: LotGeometry, warmup: float) -> str:
-    veh = (
-        f'length="{_a(EGO_LENGTH)}" width="{_a(EGO_WIDTH)}" minGap="1.0" sigma="0" '
+def _vtype(length: float, width: float) -> str:
+    return (
+        f'length="{_a(length)}" width="{_a(width)}" minGap="1.0" sigma="0" '
         f'accel="1.5" decel="3.0" emergencyDecel="6.0" maxSpeed="{_a(3 * LOT_SPEED)}" '
         'vClass="passenger" guiShape="passenger"'
     )
+
+
+def _routes(scenario: Scenario, geometry: LotGeometry, warmup: float) -> str:
+    veh = _vtype(EGO_LENGTH, EGO_WIDTH)
+    ego = _vtype(scenario.vehicle.length, scenario.vehicle.width)
     lines = [
         "<routes>",
         f'    <vType id="parked" {veh} color="0.6,0.6,0.6"/>',
         f'    <vType id="car" {veh} color="0.2,0.4,1.0"/>',
-        f'    <vType id="ego" {veh} color="1.0,0.2,0.2"/>',
+        f'    <vType id="ego" {ego} color="1.0,0.2,0.2"/>',
         '    <route id="r_ego" edges="in"/>',
     ]
     entries: list[tuple[float, str]] = []

@@ -23,7 +23,13 @@ SEAM_TOL = 0.02  # [m] gaps narrower than this between drivable polygons are clo
 
 @dataclass(frozen=True, eq=False)
 class LotGeometry:
-    """Geometry of a built car park, in world coordinates [m]."""
+    """Geometry of a built car park or free area, in world coordinates [m].
+
+    A generated lot has bays, lanes, junctions and aprons as ``drivable`` polygons; a free area
+    has no bays and its ``boundary`` polygon is its one drivable polygon. ``obstacles`` are
+    static polygons that are not drivable: a free area's ``[[obstacle]]`` polygons, and a lot's
+    kerbed islands (``LotSpec.islands``) and ``[[obstacle]]`` polygons.
+    """
 
     bays: tuple[Bay, ...]
     drivable: tuple[np.ndarray, ...]  # polygons (k, 2): lanes, junctions, bays, aprons
@@ -31,6 +37,7 @@ class LotGeometry:
     bounds: tuple[float, float, float, float]  # (xmin, ymin, xmax, ymax)
     lanes: dict[str, np.ndarray] = field(default_factory=dict)  # edge id -> lane centre line
     lot: LotSpec | None = None
+    obstacles: tuple[np.ndarray, ...] = ()  # (k, 2) polygons, counter-clockwise
 
     @cached_property
     def _by_id(self) -> dict[str, Bay]:
@@ -41,6 +48,11 @@ class LotGeometry:
         try:
             return self._by_id[bay_id]
         except KeyError:
+            if not self.bays:
+                raise ScenarioError(
+                    f"bay {bay_id!r} does not exist; this area has no bays "
+                    "(give ego.goal as a pose)"
+                ) from None
             raise ScenarioError(
                 f"bay {bay_id!r} does not exist; this lot has {self.bays[0].id}..{self.bays[-1].id}"
             ) from None
@@ -51,7 +63,7 @@ class LotGeometry:
         return np.stack([b, np.roll(b, -1, axis=0)], axis=1)
 
     def contains(self, points: np.ndarray, tol: float = SEAM_TOL) -> np.ndarray:
-        """Which points (n, 2) lie inside the drivable area.
+        """Which points (n, 2) lie inside the drivable area and outside every obstacle.
 
         A point within ``tol`` [m] (along x or y) of a drivable polygon counts as inside: SUMO's
         lane shapes leave ~1 cm seams between neighbouring lanes, and an aisle's centre line
@@ -63,6 +75,8 @@ class LotGeometry:
             shifted = pts + np.array([dx, dy])
             for poly in self.drivable:
                 inside |= points_in_polygon(shifted, poly)
+        for poly in self.obstacles:
+            inside &= ~points_in_polygon(pts, poly)
         return inside
 
 
@@ -135,6 +149,8 @@ def occupancy_mask(
     # on such a seam would read as a wall across the aisle. Close gaps narrower than one cell.
     drivable = ndimage.binary_closing(drivable, structure=np.ones((3, 3), bool), border_value=1)
     occupied = ~drivable
+    if geometry.obstacles:
+        occupied |= rasterise(geometry.obstacles, shape, origin, resolution)
     if obstacles is not None:
         obs = np.asarray(obstacles, dtype=float)
         if obs.ndim != 3 or obs.shape[1:] != (4, 2):
@@ -154,9 +170,10 @@ def occupancy_grid(
 ) -> OccupancyGrid:
     """Rasterise the lot into a ``planner.OccupancyGrid`` covering ``geometry.bounds``.
 
-    A cell is occupied when its centre lies outside every drivable polygon or inside any
-    obstacle rectangle (n, 4, 2); then every cell within ``inflation`` [m] (centre to centre)
-    of an occupied cell is occupied too.
+    A cell is occupied when its centre lies outside every drivable polygon, inside any of the
+    geometry's obstacle polygons (``geometry.obstacles``) or inside any of the ``obstacles``
+    rectangles (n, 4, 2), e.g. parked cars; then every cell within ``inflation`` [m] (centre
+    to centre) of an occupied cell is occupied too.
     """
     from planner import OccupancyGrid  # lazy: planner pulls in numba
 
@@ -194,8 +211,12 @@ def parked_footprints(
     return np.array(out, dtype=float).reshape(-1, 4, 2)
 
 
-def analytic_geometry(spec: LotSpec) -> LotGeometry:
-    """Lot geometry without SUMO: roads as rectangles (junction squares included)."""
+def analytic_geometry(spec: LotSpec, obstacles: Sequence[np.ndarray] = ()) -> LotGeometry:
+    """Lot geometry without SUMO: roads as rectangles (junction squares included).
+
+    ``obstacles``: extra static polygons (a scenario's ``[[obstacle]]``), added to the lot's
+    islands.
+    """
     lay = spec.layout
     b = lay.boundary
     bounds = (
@@ -211,6 +232,7 @@ def analytic_geometry(spec: LotSpec) -> LotGeometry:
         bounds=bounds,
         lanes=dict(lay.lanes),
         lot=spec,
+        obstacles=(*lay.islands, *obstacles),
     )
 
 

@@ -38,6 +38,7 @@ GATE_LENGTH = 12.0  # [m] access road between the gate and the lot
 ROW_GAP = 1.5  # [m] between a connector road and the first / last bay of a row
 LOT_SPEED = 5.0  # [m/s] speed limit on every edge
 START_OFFSET = 3.5  # [m] rear axle of the named start "entrance" behind the gate
+ISLAND_WIDTH = 1.0  # [m] kerbed island between back-to-back rows (LotSpec.islands)
 SIDES = ("west", "east")
 BAY_ID_RE = re.compile(r"^r(\d+)b(\d+)$")
 
@@ -90,11 +91,22 @@ class Bay:
         return np.array([math.cos(self.heading), math.sin(self.heading)])
 
     def parked_pose(
-        self, length: float = EGO_LENGTH, rear_overhang: float = EGO_REAR_OVERHANG
+        self,
+        length: float = EGO_LENGTH,
+        rear_overhang: float = EGO_REAR_OVERHANG,
+        reverse: bool = False,
     ) -> Pose:
-        """Rear-axle pose of a car of ``length`` [m] parked nose-in, centred in the bay."""
-        c = self.centre - (length / 2.0 - rear_overhang) * self.direction
-        return Pose(float(c[0]), float(c[1]), self.heading)
+        """Rear-axle pose of a car of ``length`` [m] centred in the bay.
+
+        Nose-in (heading ``self.heading``) by default; ``reverse=True``: backed in, facing the
+        aisle (heading ``self.heading + pi``, wrapped to (-pi, pi]).
+        """
+        sign = -1.0 if reverse else 1.0
+        c = self.centre - sign * (length / 2.0 - rear_overhang) * self.direction
+        psi = self.heading
+        if reverse:
+            psi = math.atan2(-math.sin(psi), -math.cos(psi))
+        return Pose(float(c[0]), float(c[1]), psi)
 
 
 def _space(centre: np.ndarray, heading: float) -> tuple[float, float, float]:
@@ -120,6 +132,7 @@ class LotSpec:
     bay_angle: float = math.pi / 2  # [rad] between bay axis and aisle; pi/2 = perpendicular
     entrance: str = "west"  # side of the access road: "west" or "east"
     exit: str = "east"  # side of the exit road: "west" or "east"
+    islands: bool = False  # a kerbed island ISLAND_WIDTH wide between back-to-back rows
 
     def __post_init__(self) -> None:
         def num(name: str, lo: float, hi: float, unit: str) -> None:
@@ -156,6 +169,8 @@ class LotSpec:
         for name in ("entrance", "exit"):
             if getattr(self, name) not in SIDES:
                 raise ScenarioError(f"lot.{name} = {getattr(self, name)!r}; allowed {SIDES}")
+        if not isinstance(self.islands, bool):
+            raise ScenarioError(f"lot.islands = {self.islands!r}; allowed true or false")
 
     # -- derived quantities -------------------------------------------------------------------
     @property
@@ -231,6 +246,9 @@ class Layout:
     edges: tuple[EdgePlan, ...]
     roads: tuple[np.ndarray, ...]  # analytic road rectangles (aisles, connectors, access)
     boundary: np.ndarray  # (k, 2) lot outline, counter-clockwise
+    islands: tuple[
+        np.ndarray, ...
+    ]  # (4, 2) kerbed islands between back-to-back rows (not drivable)
     lanes: dict[str, np.ndarray]  # analytic lane centre lines per edge id
     aisle_y: tuple[float, ...]  # centre line y of each aisle [m]
     x_west: float  # x of the west connector centre line [m]
@@ -313,7 +331,11 @@ def _layout(spec: LotSpec) -> Layout:
     row_edge_y: dict[int, tuple[float, bool]] = {}  # row -> (aisle edge y, below)
     aisle_y: list[float] = []
     y = 0.0
+    island_y: list[float] = []
     for k in range(spec.n_aisles):
+        if k > 0 and spec.islands:
+            island_y.append(y)
+            y += ISLAND_WIDTH
         y += depth
         row_edge_y[2 * k] = (y, True)
         aisle_y.append(y + w / 2)
@@ -439,6 +461,7 @@ def _layout(spec: LotSpec) -> Layout:
     if math.dist(dedup[0], dedup[-1]) < 1e-9:
         dedup.pop()
     boundary = _readonly(np.array(dedup))
+    islands = tuple(_rect(x_r0 - ROW_GAP, yi, x_r1 + ROW_GAP, yi + ISLAND_WIDTH) for yi in island_y)
 
     # the named start "entrance": on the in lane, START_OFFSET behind the gate
     in_lane = lanes["in"]
@@ -452,6 +475,7 @@ def _layout(spec: LotSpec) -> Layout:
         edges=tuple(edges),
         roads=tuple(roads),
         boundary=boundary,
+        islands=islands,
         lanes=lanes,
         aisle_y=tuple(aisle_y),
         x_west=x_w,

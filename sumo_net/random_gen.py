@@ -84,6 +84,10 @@ def enterable(geometry: LotGeometry, bay_id: str, occupied: tuple[str, ...] | li
 def is_solvable(scenario: Scenario, geometry: LotGeometry | None = None) -> bool:
     """Start and goal connected with the ego's inflation, and the goal bay enterable forward
     from either aisle direction (see :func:`enterable`)."""
+    if scenario.lot is None or scenario.goal_bay is None:
+        raise ScenarioError(
+            f"is_solvable checks a goal bay in a generated lot, not {scenario.name!r}"
+        )
     geom = geometry if geometry is not None else analytic_geometry(scenario.lot)
     bay = geom.bay(scenario.goal_bay)
     goal = bay.parked_pose()

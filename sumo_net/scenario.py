@@ -1,4 +1,4 @@
-"""Scenarios: dataclasses, validation, TOML files, built-ins and the random generator.
+"""Scenarios: dataclasses, validation, TOML files and the built-ins.
 
 Scenario times (``TrafficCar.depart``, ``LeavingCar.leave_time``) count from the ego's start,
 t = 0, which is SUMO time ``build.WARMUP`` after the parked cars have been parked.
@@ -16,12 +16,24 @@ from typing import Any
 
 import numpy as np
 
+from sumo_net.area import (
+    PARK_MODES,
+    Ring,
+    RoadPlan,
+    VehicleSpec,
+    as_ring,
+    plan_road,
+    point_in_ring,
+    rect_fits,
+    ring_array,
+)
 from sumo_net.errors import ScenarioError
-from sumo_net.lot import LotSpec, Pose
+from sumo_net.geometry import LotGeometry, analytic_geometry
+from sumo_net.lot import Bay, LotSpec, Pose
 
 ID_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
 MAX_SPEED = 10.0  # [m/s] fastest background car allowed
-BUILTINS = ("e1", "e2")
+BUILTINS = ("e1", "e2", "e3")
 
 
 @dataclass(frozen=True)
@@ -75,30 +87,129 @@ def _route(route: Any, key: str) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class Scenario:
-    """One car-park scenario: lot, ego start and goal, parked cars and moving cars."""
+    """One scenario: a generated lot or a free area, the ego's start and goal, other cars.
+
+    Exactly one of ``lot`` (a generated car park) and ``area`` (a free-form drivable polygon)
+    is given. The goal is a bay (``goal_bay``, lots only) or a rear-axle pose (``goal``); use
+    :meth:`goal_poses` for either. ``obstacles`` are static polygons (either kind); ``vehicle``
+    is the ego's size; ``park`` the allowed way into the goal (``forward`` | ``reverse`` |
+    ``any``).
+    """
 
     name: str
-    lot: LotSpec
+    lot: LotSpec | None
     ego_start: Pose
-    goal_bay: str
+    goal_bay: str | None = None
     occupied: tuple[str, ...] = ()
     traffic: tuple[TrafficCar, ...] = ()
     leaving: tuple[LeavingCar, ...] = ()
     timeout: float = 120.0  # [s]
     source: str = field(default="", compare=False)  # where it came from (for messages)
+    area: Ring | None = None  # free area: the drivable region's outline [m]
+    obstacles: tuple[Ring, ...] = ()  # static obstacle polygons [m]
+    goal: Pose | None = None  # goal as a rear-axle pose (instead of goal_bay)
+    vehicle: VehicleSpec = field(default_factory=VehicleSpec)
+    park: str = "any"  # "forward" | "reverse" | "any"
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not ID_RE.match(self.name):
             raise ScenarioError(
                 f"name = {self.name!r} is invalid; allowed letters, digits, '_', '.', '-'"
             )
-        if not isinstance(self.lot, LotSpec):
-            raise ScenarioError(f"lot = {self.lot!r} is not a LotSpec")
+        self._check_kind()
+        if not isinstance(self.vehicle, VehicleSpec):
+            raise ScenarioError(f"vehicle = {self.vehicle!r} is not a VehicleSpec")
+        if self.park not in PARK_MODES:
+            raise ScenarioError(f"ego.park = {self.park!r} is invalid; allowed {PARK_MODES}")
         if not isinstance(self.ego_start, Pose):
             raise ScenarioError(f"ego.start = {self.ego_start!r} is not a Pose(x, y, psi)")
-        lot = self.lot
-        lot.check_bay(self.goal_bay, "ego.goal_bay")
+        if self.goal is not None and not isinstance(self.goal, Pose):
+            raise ScenarioError(f"ego.goal = {self.goal!r} is not a Pose(x, y, psi)")
+        if (self.goal is None) == (self.goal_bay is None):
+            raise ScenarioError(
+                "give exactly one goal: ego.goal_bay (a bay of a generated lot) or "
+                "ego.goal = {x = .., y = .., psi = ..} (a rear-axle pose)"
+            )
+        _number(self, "timeout", 1.0, 1e5, "timeout", "s")
+        object.__setattr__(self, "traffic", tuple(self.traffic))
+        object.__setattr__(self, "leaving", tuple(self.leaving))
         object.__setattr__(self, "occupied", tuple(self.occupied))
+        if self.lot is not None:
+            self._check_lot(self.lot)
+        else:
+            self._check_area()
+        self._check_poses()
+        self._check_traffic()
+
+    # -- either kind ---------------------------------------------------------------------------
+    @property
+    def kind(self) -> str:
+        """``"lot"`` (a generated car park) or ``"area"`` (a free-form area)."""
+        return "lot" if self.lot is not None else "area"
+
+    @property
+    def area_polygon(self) -> np.ndarray | None:
+        """The free area's outline (k, 2), counter-clockwise; None for a lot."""
+        return None if self.area is None else ring_array(self.area)
+
+    @property
+    def obstacle_polygons(self) -> tuple[np.ndarray, ...]:
+        """The ``[[obstacle]]`` polygons (k, 2), counter-clockwise (without a lot's islands)."""
+        return tuple(ring_array(o) for o in self.obstacles)
+
+    def goal_poses(self) -> tuple[Pose, ...]:
+        """Rear-axle poses the ego may end at, in order of preference, for ``park``.
+
+        A goal bay: the ego (``vehicle``) centred in the bay, nose-in for ``forward``, backed in
+        (facing the aisle) for ``reverse``, both (nose-in first) for ``any``. A goal pose: that
+        pose whatever ``park`` is; ``park`` then says in which gear the ego may arrive.
+        """
+        if self.goal is not None:
+            return (self.goal,)
+        bay = self._goal_bay_obj()
+        length, rear = self.vehicle.length, self.vehicle.rear_overhang
+        modes = {"forward": (False,), "reverse": (True,), "any": (False, True)}[self.park]
+        return tuple(bay.parked_pose(length, rear, reverse=r) for r in modes)
+
+    def road_plan(self) -> RoadPlan | None:
+        """The road netconvert builds in a free area (see `sumo_net.area.plan_road`); None for
+        a lot."""
+        if self.area is None:
+            return None
+        heads = (self.ego_start.psi, *(() if self.goal is None else (self.goal.psi,)))
+        return plan_road(self.area, self.obstacles, tuple(round(h, 9) for h in heads))
+
+    def _goal_bay_obj(self) -> Bay:
+        if self.lot is None or self.goal_bay is None:
+            raise ScenarioError(f"scenario {self.name!r} has no goal bay")
+        return next(b for b in self.lot.layout.bays if b.id == self.goal_bay)
+
+    def _check_kind(self) -> None:
+        if self.lot is not None and not isinstance(self.lot, LotSpec):
+            raise ScenarioError(f"lot = {self.lot!r} is not a LotSpec")
+        if (self.lot is None) == (self.area is None):
+            raise ScenarioError(
+                "give exactly one of [lot] (a generated car park) and [area] (a free-form "
+                "area with boundary = [[x, y], ...])"
+            )
+        if self.area is not None:
+            object.__setattr__(self, "area", as_ring(self.area, "area.boundary"))
+        if isinstance(self.obstacles, str) or not isinstance(self.obstacles, tuple | list):
+            raise ScenarioError(f"obstacle = {self.obstacles!r} must be a list of polygons")
+        rings = tuple(as_ring(o, f"obstacle[{i}].polygon") for i, o in enumerate(self.obstacles))
+        object.__setattr__(self, "obstacles", rings)
+
+    # -- generated lots ------------------------------------------------------------------------
+    def _check_lot(self, lot: LotSpec) -> None:
+        if self.goal_bay is not None:
+            lot.check_bay(self.goal_bay, "ego.goal_bay")
+            v = self.vehicle
+            if v.length > lot.bay_length or v.width >= lot.bay_width:
+                raise ScenarioError(
+                    f"the vehicle ({v.length:.3f} x {v.width:.3f} m) does not fit the lot's "
+                    f"{lot.bay_length} x {lot.bay_width} m bays; make the bays bigger "
+                    "(lot.bay_length, lot.bay_width) or the vehicle smaller"
+                )
         seen: set[str] = set()
         for b in self.occupied:
             lot.check_bay(b, "occupancy.bays")
@@ -110,18 +221,6 @@ class Scenario:
                 f"ego.goal_bay = {self.goal_bay!r} is occupied (listed in occupancy.bays); "
                 "choose a free bay or remove it from the occupied bays"
             )
-        _number(self, "timeout", 1.0, 1e5, "timeout", "s")
-        self._check_start()
-        object.__setattr__(self, "traffic", tuple(self.traffic))
-        object.__setattr__(self, "leaving", tuple(self.leaving))
-        ids: set[str] = set()
-        for car in self.traffic:
-            if not isinstance(car, TrafficCar):
-                raise ScenarioError(f"traffic entry {car!r} is not a TrafficCar")
-            if car.id in ids:
-                raise ScenarioError(f"traffic.id = {car.id!r} is used twice; ids must be unique")
-            ids.add(car.id)
-            self._check_route(car.route, f"traffic {car.id!r} route")
         bays: set[str] = set()
         for lv in self.leaving:
             if not isinstance(lv, LeavingCar):
@@ -143,41 +242,110 @@ class Scenario:
                 )
             self._check_route(lv.route, f"leaving {lv.bay!r} route")
 
-    def _check_start(self) -> None:
-        from sumo_net.geometry import analytic_geometry
-
-        s = self.ego_start
-        geom = analytic_geometry(self.lot)
-        if not geom.contains(np.array([[s.x, s.y]]))[0]:
-            xmin, ymin, xmax, ymax = geom.bounds
+    # -- free areas ----------------------------------------------------------------------------
+    def _check_area(self) -> None:
+        if self.goal_bay is not None:
             raise ScenarioError(
-                f"ego.start = {{x = {s.x}, y = {s.y}, psi = {s.psi}}} is outside the drivable "
-                f"area; allowed: a point on a road, an aisle or a bay (the lot spans "
-                f'x {xmin:.1f}..{xmax:.1f}, y {ymin:.1f}..{ymax:.1f} m), or start = "entrance"'
+                f"ego.goal_bay = {self.goal_bay!r}: a free area has no bays; give "
+                "ego.goal = {x = .., y = .., psi = ..}"
+            )
+        if self.occupied or self.leaving:
+            raise ScenarioError(
+                "occupancy and [[leaving]] need the bays of a generated lot; in a free area "
+                "give parked cars as [[obstacle]] polygons"
+            )
+        self.road_plan()  # raises ScenarioError where no lane fits
+
+    def _check_poses(self) -> None:
+        """Start and goal on the drivable area, off every obstacle, and the car fits there."""
+        poses = [("ego.start", self.ego_start)]
+        if self.goal is not None:
+            poses.append(("ego.goal", self.goal))
+        obstacles = self.obstacle_polygons
+        for key, p in poses:
+            where = f"{key} = {{x = {p.x}, y = {p.y}, psi = {p.psi}}}"
+            for i, obs in enumerate(obstacles):
+                if point_in_ring((p.x, p.y), obs):
+                    raise ScenarioError(f"{where} is inside obstacle {i}; move it or the obstacle")
+            if self.area is not None:
+                self._check_in_area(where, p, ring_array(self.area), obstacles)
+            elif self.lot is not None:
+                geom = analytic_geometry(self.lot, obstacles)
+                if not geom.contains(np.array([[p.x, p.y]]))[0]:
+                    raise ScenarioError(self._off_lot(where, geom.bounds))
+
+    def _check_in_area(
+        self, where: str, p: Pose, area: np.ndarray, obstacles: tuple[np.ndarray, ...]
+    ) -> None:
+        if not point_in_ring((p.x, p.y), area):
+            xmin, ymin = area.min(axis=0)
+            xmax, ymax = area.max(axis=0)
+            raise ScenarioError(
+                f"{where} is outside the area; allowed: a point inside [area] boundary (it "
+                f"spans x {xmin:.1f}..{xmax:.1f}, y {ymin:.1f}..{ymax:.1f} m)"
+            )
+        why = rect_fits(self.vehicle.footprint(p), area, obstacles)
+        if why:
+            v = self.vehicle
+            raise ScenarioError(
+                f"the vehicle ({v.length:.3f} x {v.width:.3f} m) does not fit at {where}: its "
+                f"rectangle {why}; move the pose, or give a smaller [vehicle]"
             )
 
+    def _off_lot(self, where: str, bounds: tuple[float, float, float, float]) -> str:
+        xmin, ymin, xmax, ymax = bounds
+        named = ', or start = "entrance"' if where.startswith("ego.start") else ""
+        return (
+            f"{where} is outside the drivable area; allowed: a point on a road, an aisle or a "
+            f"bay, off any obstacle (the lot spans x {xmin:.1f}..{xmax:.1f}, "
+            f"y {ymin:.1f}..{ymax:.1f} m){named}"
+        )
+
+    # -- traffic -------------------------------------------------------------------------------
+    def _successors(self) -> dict[str, tuple[str, ...]]:
+        if self.lot is not None:
+            return self.lot.layout.successors
+        plan = self.road_plan()
+        return plan.successors if plan is not None else {}
+
+    def _check_traffic(self) -> None:
+        ids: set[str] = set()
+        for car in self.traffic:
+            if not isinstance(car, TrafficCar):
+                raise ScenarioError(f"traffic entry {car!r} is not a TrafficCar")
+            if car.id in ids:
+                raise ScenarioError(f"traffic.id = {car.id!r} is used twice; ids must be unique")
+            ids.add(car.id)
+            self._check_route(car.route, f"traffic {car.id!r} route")
+
     def _check_route(self, route: tuple[str, ...], key: str) -> None:
-        lay = self.lot.layout
-        known = [e.id for e in lay.edges]
+        succ = self._successors()
+        known = list(succ)
         for e in route:
-            if e not in lay.successors:
+            if e not in succ:
                 raise ScenarioError(f"{key}: unknown edge {e!r}; allowed edges: {known}")
         for a, b in zip(route[:-1], route[1:], strict=True):
-            if b not in lay.successors[a]:
+            if b not in succ[a]:
                 raise ScenarioError(
                     f"{key}: edge {b!r} does not follow {a!r} (U-turns only at dead ends); "
-                    f"allowed after {a!r}: {list(lay.successors[a])}"
+                    f"allowed after {a!r}: {list(succ[a])}"
                 )
 
 
 # --------------------------------------------------------------------------------------------
 # TOML
-_TOP_KEYS = {"name", "timeout", "lot", "ego", "occupancy", "traffic", "leaving"}
+_TOP_KEYS = {
+    "name", "timeout", "lot", "area", "obstacle", "vehicle", "ego", "occupancy", "traffic",
+    "leaving",
+}  # fmt: skip
 _LOT_KEYS = {
     "rows", "bays_per_row", "bay_width", "bay_length", "aisle_width", "bay_angle",
-    "bay_angle_deg", "entrance", "exit",
+    "bay_angle_deg", "entrance", "exit", "islands",
 }  # fmt: skip
-_EGO_KEYS = {"start", "goal_bay"}
+_AREA_KEYS = {"boundary"}
+_OBSTACLE_KEYS = {"polygon"}
+_VEHICLE_KEYS = {"wheelbase", "front_overhang", "rear_overhang", "width", "max_steer"}
+_EGO_KEYS = {"start", "goal_bay", "goal", "park"}
 _OCC_KEYS = {"bays", "fraction", "seed"}
 _TRAFFIC_KEYS = {"id", "route", "depart", "speed"}
 _LEAVING_KEYS = {"bay", "leave_time", "route"}
@@ -197,10 +365,14 @@ def _keys(table: Any, allowed: set[str], where: str, required: tuple[str, ...] =
             raise ScenarioError(f"missing key {where}.{k}; it is required")
 
 
-def scenario_from_dict(data: dict[str, Any], source: str = "") -> Scenario:
-    """Build a Scenario from the parsed TOML dictionary (schema in docs/scenarios.md)."""
-    _keys(data, _TOP_KEYS, "(top level)", ("name", "lot", "ego"))
-    lot_t = data["lot"]
+def _table_list(data: dict[str, Any], where: str) -> list[Any]:
+    lst = data.get(where, [])
+    if not isinstance(lst, list):
+        raise ScenarioError(f"{where} must be an array of tables ([[{where}]]), got {lst!r}")
+    return lst
+
+
+def _lot_from(lot_t: Any) -> LotSpec:
     _keys(lot_t, _LOT_KEYS, "lot", ("rows", "bays_per_row"))
     lot_kw = {k: v for k, v in lot_t.items() if k != "bay_angle_deg"}
     if "bay_angle_deg" in lot_t:
@@ -212,37 +384,54 @@ def scenario_from_dict(data: dict[str, Any], source: str = "") -> Scenario:
         if not 45.0 - 1e-9 <= deg <= 90.0 + 1e-9:
             raise ScenarioError(f"lot.bay_angle_deg = {deg!r} is out of range; allowed 45..90")
         lot_kw["bay_angle"] = math.radians(deg)
-    lot = LotSpec(**lot_kw)
-    ego = data["ego"]
-    _keys(ego, _EGO_KEYS, "ego", ("start", "goal_bay"))
+    return LotSpec(**lot_kw)
+
+
+def _pose_from(value: Any, key: str) -> Pose:
+    _keys(value, {"x", "y", "psi"}, key, ("x", "y", "psi"))
+    for k in ("x", "y", "psi"):
+        v = value[k]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            unit = "rad" if k == "psi" else "m"
+            raise ScenarioError(f"{key}.{k} = {v!r} is not a finite number [{unit}]")
+    return Pose(value["x"], value["y"], value["psi"])
+
+
+def _start_from(ego: dict[str, Any], lot: LotSpec | None) -> Pose:
     start_v = ego["start"]
     if isinstance(start_v, str):
-        if start_v not in NAMED_STARTS:
+        if start_v not in NAMED_STARTS or lot is None:
+            allowed = NAMED_STARTS if lot is not None else "none in a free area"
             raise ScenarioError(
-                f"ego.start = {start_v!r} is not a named start; allowed {NAMED_STARTS} "
+                f"ego.start = {start_v!r} is not a named start; allowed {allowed} "
                 "or a table {x = .., y = .., psi = ..}"
             )
-        start = lot.layout.entrance_pose
-    else:
-        _keys(start_v, {"x", "y", "psi"}, "ego.start", ("x", "y", "psi"))
-        start = Pose(start_v["x"], start_v["y"], start_v["psi"])
-    goal = ego["goal_bay"]
-    occ_t = data.get("occupancy", {})
-    _keys(occ_t, _OCC_KEYS, "occupancy")
-    leaving_l = data.get("leaving", [])
-    traffic_l = data.get("traffic", [])
-    for where, lst in (("traffic", traffic_l), ("leaving", leaving_l)):
-        if not isinstance(lst, list):
-            raise ScenarioError(f"{where} must be an array of tables ([[{where}]]), got {lst!r}")
+        return lot.layout.entrance_pose
+    return _pose_from(start_v, "ego.start")
+
+
+def _cars_from(data: dict[str, Any]) -> tuple[list[TrafficCar], list[LeavingCar]]:
     leaving = []
-    for t in leaving_l:
+    for t in _table_list(data, "leaving"):
         _keys(t, _LEAVING_KEYS, "leaving", ("bay", "leave_time", "route"))
         leaving.append(LeavingCar(t["bay"], t["leave_time"], _route(t["route"], "leaving.route")))
     traffic = []
-    for t in traffic_l:
+    for t in _table_list(data, "traffic"):
         _keys(t, _TRAFFIC_KEYS, "traffic", ("id", "route", "depart", "speed"))
         traffic.append(
             TrafficCar(str(t["id"]), _route(t["route"], "traffic.route"), t["depart"], t["speed"])
+        )
+    return traffic, leaving
+
+
+def _occupied_from(
+    occ_t: Any, lot: LotSpec | None, goal: Any, leaving: list[LeavingCar]
+) -> list[str]:
+    _keys(occ_t, _OCC_KEYS, "occupancy")
+    if occ_t and lot is None:
+        raise ScenarioError(
+            "occupancy needs the bays of a generated [lot]; in a free area give parked cars "
+            "as [[obstacle]] polygons"
         )
     if "bays" in occ_t and ("fraction" in occ_t or "seed" in occ_t):
         raise ScenarioError("occupancy has bays and fraction/seed; give a list or a fraction")
@@ -250,35 +439,82 @@ def scenario_from_dict(data: dict[str, Any], source: str = "") -> Scenario:
         occupied = occ_t["bays"]
         if not isinstance(occupied, list):
             raise ScenarioError(f"occupancy.bays = {occupied!r} must be a list of bay ids")
-    elif "fraction" in occ_t:
+        return occupied
+    if "fraction" in occ_t and lot is not None:
         frac, seed = occ_t["fraction"], occ_t.get("seed", 0)
         if isinstance(frac, bool) or not isinstance(frac, int | float) or not 0 <= frac <= 1:
             raise ScenarioError(f"occupancy.fraction = {frac!r}; allowed a number 0..1")
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ScenarioError(f"occupancy.seed = {seed!r}; allowed an integer >= 0")
-        lot.check_bay(goal, "ego.goal_bay")
+        if goal is not None:
+            lot.check_bay(goal, "ego.goal_bay")
         occupied = _random_occupied(lot, goal, float(frac), np.random.default_rng(seed))
         must = [lv.bay for lv in leaving if lv.bay not in occupied and lv.bay != goal]
-        occupied = sorted({*occupied, *must}, key=lot.bay_ids.index)
-    else:
-        occupied = []
-    name = data["name"]
-    timeout = data.get("timeout", 120.0)
+        return sorted({*occupied, *must}, key=lot.bay_ids.index)
+    return []
+
+
+def _vehicle_from(data: dict[str, Any]) -> VehicleSpec:
+    veh_t = data.get("vehicle", {})
+    _keys(veh_t, _VEHICLE_KEYS, "vehicle")
+    return VehicleSpec(**veh_t)
+
+
+def _area_from(data: dict[str, Any]) -> tuple[Ring | None, tuple[Ring, ...]]:
+    area: Ring | None = None
+    if "area" in data:
+        _keys(data["area"], _AREA_KEYS, "area", ("boundary",))
+        area = as_ring(data["area"]["boundary"], "area.boundary")
+    obstacles = []
+    for i, t in enumerate(_table_list(data, "obstacle")):
+        _keys(t, _OBSTACLE_KEYS, "obstacle", ("polygon",))
+        obstacles.append(as_ring(t["polygon"], f"obstacle[{i}].polygon"))
+    return area, tuple(obstacles)
+
+
+def scenario_from_dict(data: dict[str, Any], source: str = "") -> Scenario:
+    """Build a Scenario from the parsed TOML dictionary (schema in docs/scenarios.md)."""
+    _keys(data, _TOP_KEYS, "(top level)", ("name", "ego"))
+    if ("lot" in data) == ("area" in data):
+        raise ScenarioError(
+            "give exactly one of [lot] (a generated car park) and [area] (a free-form area "
+            "with boundary = [[x, y], ...])"
+        )
+    lot = _lot_from(data["lot"]) if "lot" in data else None
+    area, obstacles = _area_from(data)
+    vehicle = _vehicle_from(data)
+    ego = data["ego"]
+    _keys(ego, _EGO_KEYS, "ego", ("start",))
+    if ("goal_bay" in ego) == ("goal" in ego):
+        raise ScenarioError(
+            "give exactly one of ego.goal_bay (a bay of a generated lot) and "
+            "ego.goal = {x = .., y = .., psi = ..} (a rear-axle pose)"
+        )
+    start = _start_from(ego, lot)
+    goal_bay = ego.get("goal_bay")
+    goal = _pose_from(ego["goal"], "ego.goal") if "goal" in ego else None
+    traffic, leaving = _cars_from(data)
+    occupied = _occupied_from(data.get("occupancy", {}), lot, goal_bay, leaving)
     return Scenario(
-        name=name,
+        name=data["name"],
         lot=lot,
         ego_start=start,
-        goal_bay=goal,
+        goal_bay=goal_bay,
         occupied=tuple(occupied),
         traffic=tuple(traffic),
         leaving=tuple(leaving),
-        timeout=timeout,
+        timeout=data.get("timeout", 120.0),
         source=source,
+        area=area,
+        obstacles=obstacles,
+        goal=goal,
+        vehicle=vehicle,
+        park=ego.get("park", "any"),
     )
 
 
 def _random_occupied(
-    lot: LotSpec, goal: str, fraction: float, rng: np.random.Generator
+    lot: LotSpec, goal: str | None, fraction: float, rng: np.random.Generator
 ) -> list[str]:
     cands = [b for b in lot.bay_ids if b != goal]
     n = int(round(fraction * len(cands)))
@@ -315,22 +551,52 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {v!r} to TOML")
 
 
+def _toml_pose(p: Pose) -> str:
+    return f"{{ x = {p.x!r}, y = {p.y!r}, psi = {p.psi!r} }}"
+
+
+def _toml_ring(key: str, ring: Ring) -> list[str]:
+    return [f"{key} = [", *(f"    [{x!r}, {y!r}]," for x, y in ring), "]"]
+
+
+def _toml_place(s: Scenario) -> list[str]:
+    """The [lot] or [area] table, [[obstacle]] and a non-default [vehicle]."""
+    out: list[str] = []
+    if s.lot is not None:
+        lot = s.lot
+        out.append("[lot]")
+        for k in ("rows", "bays_per_row", "bay_width", "bay_length", "aisle_width", "bay_angle"):
+            out.append(f"{k} = {_toml_value(getattr(lot, k))}")
+        out += [f"entrance = {_toml_value(lot.entrance)}", f"exit = {_toml_value(lot.exit)}"]
+        if lot.islands:
+            out.append("islands = true")
+        out.append("")
+    if s.area is not None:
+        out += ["[area]", *_toml_ring("boundary", s.area), ""]
+    for ring in s.obstacles:
+        out += ["[[obstacle]]", *_toml_ring("polygon", ring), ""]
+    if s.vehicle != VehicleSpec():
+        out.append("[vehicle]")
+        for k in ("wheelbase", "front_overhang", "rear_overhang", "width", "max_steer"):
+            out.append(f"{k} = {getattr(s.vehicle, k)!r}")
+        out.append("")
+    return out
+
+
 def scenario_to_toml(scenario: Scenario) -> str:
     """TOML text that `load_scenario` reads back to an equal Scenario."""
-    s, lot = scenario, scenario.lot
-    out = [f"name = {_toml_value(s.name)}", f"timeout = {_toml_value(s.timeout)}", "", "[lot]"]
-    for k in ("rows", "bays_per_row", "bay_width", "bay_length", "aisle_width", "bay_angle"):
-        out.append(f"{k} = {_toml_value(getattr(lot, k))}")
-    out += [f"entrance = {_toml_value(lot.entrance)}", f"exit = {_toml_value(lot.exit)}", ""]
-    p = s.ego_start
-    out += [
-        "[ego]",
-        f"start = {{ x = {p.x!r}, y = {p.y!r}, psi = {p.psi!r} }}",
-        f"goal_bay = {_toml_value(s.goal_bay)}",
-        "",
-        "[occupancy]",
-        f"bays = {_toml_value(list(s.occupied))}",
-    ]
+    s = scenario
+    out = [f"name = {_toml_value(s.name)}", f"timeout = {_toml_value(s.timeout)}", ""]
+    out += _toml_place(s)
+    out += ["[ego]", f"start = {_toml_pose(s.ego_start)}"]
+    if s.goal is not None:
+        out.append(f"goal = {_toml_pose(s.goal)}")
+    else:
+        out.append(f"goal_bay = {_toml_value(s.goal_bay)}")
+    if s.park != "any":
+        out.append(f"park = {_toml_value(s.park)}")
+    if s.lot is not None:
+        out += ["", "[occupancy]", f"bays = {_toml_value(list(s.occupied))}"]
     for c in s.traffic:
         out += ["", "[[traffic]]", f"id = {_toml_value(c.id)}", f"route = {_toml_value(c.route)}"]
         out += [f"depart = {c.depart!r}", f"speed = {c.speed!r}"]
@@ -348,7 +614,8 @@ def save_scenario(scenario: Scenario, path: str | Path) -> Path:
 
 
 def builtin_scenario(name: str) -> Scenario:
-    """The built-in scenario ``e1`` (static car park) or ``e2`` (a car crosses the path)."""
+    """A built-in scenario: ``e1`` (static car park), ``e2`` (a car crosses the path) or
+    ``e3`` (e1 with both of the goal's neighbours parked)."""
     if name not in BUILTINS:
         raise ScenarioError(f"unknown built-in scenario {name!r}; allowed {BUILTINS}")
     text = resources.files("sumo_net").joinpath("scenarios", f"{name}.toml").read_text("utf-8")
@@ -358,22 +625,23 @@ def builtin_scenario(name: str) -> Scenario:
         raise ScenarioError(f"built-in scenario {name}: {exc}") from None
 
 
-def resolve_scenario(ref: str | Path) -> Scenario:
-    """``e1``, ``e2``, ``random:SEED`` or a path to a ``.toml`` file → Scenario."""
-    if isinstance(ref, Path):
-        return load_scenario(ref)
-    if ref in BUILTINS:
-        return builtin_scenario(ref)
-    if ref.startswith("random:"):
-        seed = ref.split(":", 1)[1]
-        if not seed.isdigit():
-            raise ScenarioError(f"scenario {ref!r}: SEED must be an integer >= 0, as in random:7")
-        from sumo_net.random_gen import random_scenario
+def scenario_geometry(scenario: Scenario) -> LotGeometry:
+    """The geometry of either kind without SUMO (lane lines from the plan, not netconvert).
 
-        return random_scenario(int(seed))
-    if ref.endswith(".toml") or Path(ref).is_file():
-        return load_scenario(ref)
-    raise ScenarioError(
-        f"scenario {ref!r} is unknown; allowed: {', '.join(BUILTINS)}, random:SEED "
-        "or a path to a .toml file"
+    A lot: `analytic_geometry` with the scenario's obstacles. A free area: no bays, the area
+    polygon as boundary and only drivable polygon, the road plan's lanes, the obstacles.
+    """
+    if scenario.lot is not None:
+        return analytic_geometry(scenario.lot, scenario.obstacle_polygons)
+    area = ring_array(scenario.area or ())
+    plan = scenario.road_plan()
+    lanes = dict(plan.lanes) if plan is not None else {}
+    lo, hi = area.min(axis=0), area.max(axis=0)
+    return LotGeometry(
+        bays=(),
+        drivable=(area,),
+        boundary=area,
+        bounds=(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])),
+        lanes=lanes,
+        obstacles=scenario.obstacle_polygons,
     )

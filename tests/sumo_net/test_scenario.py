@@ -136,8 +136,8 @@ def test_occupancy_fraction_is_seeded_and_keeps_leaving_cars() -> None:
 
 
 def test_resolve_rejects_unknown_refs() -> None:
-    with pytest.raises(ScenarioError, match="allowed: e1, e2, random:SEED"):
-        resolve_scenario("e3")
+    with pytest.raises(ScenarioError, match="allowed: e1, e2, e3, random:SEED"):
+        resolve_scenario("e9")
     with pytest.raises(ScenarioError, match="SEED must be an integer"):
         resolve_scenario("random:x")
     with pytest.raises(ScenarioError, match="cannot read"):
@@ -233,3 +233,11 @@ def test_example_in_docs_loads(tmp_path: Path) -> None:
     s = load_scenario(p)
     assert s.name == "my_lot" and s.lot.bay_angle == pytest.approx(math.pi / 3)
     assert s.traffic[0].route == ("in", "a0e", "ce0n", "out") and s.leaving[0].bay == "r1b5"
+
+
+def test_e3_is_e1_with_both_goal_neighbours_parked() -> None:
+    e1, e3 = builtin_scenario("e1"), builtin_scenario("e3")
+    assert (e3.lot, e3.goal_bay, e3.ego_start) == (e1.lot, e1.goal_bay, e1.ego_start)
+    assert set(e3.occupied) == set(e1.occupied) | {"r3b8"}
+    assert {"r3b6", "r3b8"} <= set(e3.occupied)
+    assert e3.traffic == () and e3.leaving == () and resolve_scenario("e3") == e3
