@@ -2,10 +2,20 @@
 
 from planner.errors import DescentError, GridError, NoPathError, PlannerError
 from planner.field import DEFAULT_METHOD, METHODS, Field, descent_success, solve_field
+from planner.footprint import CarShape, FootprintChecker
 from planner.grid import OccupancyGrid
+from planner.heuristic import field_cost_to_go
+from planner.manoeuvre import Manoeuvre, SearchConfig, approach_start, plan_manoeuvre
 from planner.marks import orientation_marks
 
 __all__ = [
+    "CarShape",
+    "FootprintChecker",
+    "Manoeuvre",
+    "SearchConfig",
+    "approach_start",
+    "field_cost_to_go",
+    "plan_manoeuvre",
     "DEFAULT_METHOD",
     "METHODS",
     "DescentError",
