@@ -1,4 +1,4 @@
-"""Random, solvable car-park scenarios for batch tests (``random:SEED``)."""
+"""Random car-park scenarios for batch tests (``random:SEED``), start and goal connected."""
 
 from __future__ import annotations
 
@@ -8,19 +8,15 @@ import numpy as np
 from scipy import ndimage
 
 from sumo_net.errors import ScenarioError
-from sumo_net.geometry import (
-    LotGeometry,
-    analytic_geometry,
-    entry_manoeuvre,
-    occupancy_mask,
-    parked_footprints,
-)
+from sumo_net.geometry import LotGeometry, analytic_geometry, occupancy_mask, parked_footprints
 from sumo_net.lot import EGO_WIDTH, LotSpec, Pose
 from sumo_net.scenario import LeavingCar, Scenario, TrafficCar
 
 SAFETY_MARGIN = 0.1  # [m] added to the ego half-width when checking solvability
 CHECK_RESOLUTION = 0.1  # [m] grid used for the solvability check
 MAX_ATTEMPTS = 60
+MIN_OCCUPANCY = 0.30  # fraction of the other bays with a parked car, drawn uniformly
+MAX_OCCUPANCY = 0.95
 
 
 def connected(
@@ -45,56 +41,18 @@ def connected(
     return bool(cells[0] == cells[1])
 
 
-BLOCK_OFFSET = 3.0  # [m] the aisle is closed from this far beyond the bay's entry (one side)
-BLOCK_LENGTH = 40.0  # [m] length of the closed stretch of aisle
-
-
-def _aisle_block(geometry: LotGeometry, bay_id: str, side: float) -> np.ndarray:
-    """A rectangle (1, 4, 2) closing the goal's aisle on one side of the bay (``side`` -1: west,
-    +1: east), so that :func:`entry_manoeuvre` can only approach from the other side."""
-    bay = geometry.bay(bay_id)
-    if geometry.lot is None:
-        raise ScenarioError("the geometry has no LotSpec: build it with analytic_geometry(spec)")
-    y = geometry.lot.layout.aisle_y[bay.aisle]
-    half = geometry.lot.aisle_width  # [m] covers the aisle and the bay fronts on both sides
-    x0 = float(bay.entry[0]) + side * BLOCK_OFFSET
-    x1 = x0 + side * BLOCK_LENGTH
-    lo, hi = min(x0, x1), max(x0, x1)
-    return np.array([[[lo, y - half], [hi, y - half], [hi, y + half], [lo, y + half]]])
-
-
-def enterable(geometry: LotGeometry, bay_id: str, occupied: tuple[str, ...] | list[str]) -> bool:
-    """The bay can be entered forward from every aisle direction a forward car could use.
-
-    Angled bays lean one way: one direction. 90° bays: from both (the planner's route may
-    arrive from either side, and a forward-only car cannot turn round in the aisle), each
-    checked with the aisle closed on the other side.
-    """
-    obstacles = parked_footprints(geometry, occupied) if occupied else np.zeros((0, 4, 2))
-    heading = geometry.bay(bay_id).heading
-    if abs(math.cos(heading)) > 1e-6:  # angled: the one direction it leans
-        return entry_manoeuvre(geometry, bay_id, obstacles if len(obstacles) else None) is not None
-    for side in (-1.0, 1.0):
-        closed = np.concatenate([obstacles, _aisle_block(geometry, bay_id, side)])
-        if entry_manoeuvre(geometry, bay_id, closed) is None:
-            return False
-    return True
-
-
 def is_solvable(scenario: Scenario, geometry: LotGeometry | None = None) -> bool:
-    """Start and goal connected with the ego's inflation, and the goal bay enterable forward
-    from either aisle direction (see :func:`enterable`)."""
+    """Start and the goal bay's parked pose connected in the grid inflated by the ego's
+    half-width plus SAFETY_MARGIN. Whether the car can turn into the bay (forward, reversing or
+    in several moves) is the manoeuvre planner's question, not the generator's."""
     if scenario.lot is None or scenario.goal_bay is None:
         raise ScenarioError(
             f"is_solvable checks a goal bay in a generated lot, not {scenario.name!r}"
         )
     geom = geometry if geometry is not None else analytic_geometry(scenario.lot)
-    bay = geom.bay(scenario.goal_bay)
-    goal = bay.parked_pose()
+    goal = geom.bay(scenario.goal_bay).parked_pose()
     start = (scenario.ego_start.x, scenario.ego_start.y)
-    if not connected(geom, scenario.occupied, start, (goal.x, goal.y)):
-        return False
-    return enterable(geom, scenario.goal_bay, scenario.occupied)
+    return connected(geom, scenario.occupied, start, (goal.x, goal.y))
 
 
 def _lot(rng: np.random.Generator) -> LotSpec:
@@ -138,19 +96,13 @@ def _draw(seed: int, rng: np.random.Generator) -> Scenario:
     ids = lot.bay_ids
     goal = str(ids[int(rng.integers(0, len(ids)))])
     start = (None if rng.random() < 0.6 else _aisle_start(lot, goal, rng)) or lay.entrance_pose
-    frac = float(rng.uniform(0.3, 0.9))
+    frac = float(rng.uniform(MIN_OCCUPANCY, MAX_OCCUPANCY))
     cands = [b for b in ids if b != goal]
     n = int(round(frac * len(cands)))
     picked = set(rng.choice(len(cands), size=n, replace=False).tolist())
-    occupied = [b for i, b in enumerate(cands) if i in picked]
+    occupied = [b for i, b in enumerate(cands) if i in picked]  # as drawn: neighbours too
     geom = analytic_geometry(lot)
-    # free the goal's neighbours if a forward entry needs it
     g = geom.bay(goal)
-    for neighbour in (f"r{g.row}b{g.index + 1}", f"r{g.row}b{g.index - 1}"):
-        if enterable(geom, goal, occupied):
-            break
-        if neighbour in occupied:
-            occupied.remove(neighbour)
     traffic = []
     for t in range(int(rng.integers(0, 4))):
         k = int(rng.integers(0, lot.n_aisles))
@@ -191,11 +143,11 @@ def _draw(seed: int, rng: np.random.Generator) -> Scenario:
 def random_scenario(seed: int) -> Scenario:
     """A varied scenario (layout, bay angle, occupancy, start, goal, traffic) from ``seed``.
 
-    Every result is solvable: start and goal are connected in the occupancy grid inflated by
-    the ego half-width plus 0.1 m, and the goal bay has a forward entry manoeuvre with the
-    ego's 4 m turning radius, from both aisle directions for a 90° bay (see :func:`enterable`;
-    the goal's neighbours are freed where that needs it). Draws that fail are redrawn from the
-    same generator.
+    Occupancy is drawn as it falls (30-95 % of the other bays, the goal's neighbours as likely
+    as any), so a goal between two parked cars is common, as in real car parks. The only check
+    is connectivity: start and goal connected in the occupancy grid inflated by the ego
+    half-width plus 0.1 m (:func:`is_solvable`); draws that fail are redrawn from the same
+    generator.
     """
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ScenarioError(f"random scenario seed = {seed!r}; allowed an integer >= 0")

@@ -127,17 +127,3 @@ def test_network_plan_and_routes() -> None:
     shared = LotSpec(rows=2, bays_per_row=6, entrance="east", exit="east").layout
     assert "gate" in shared.nodes
     assert shared.route("in", "out") == ("in", "a0w", "a0e", "out")  # U-turn at the dead end
-
-
-def test_perpendicular_goal_enterable_from_both_sides_needs_both_neighbours_free() -> None:
-    # one free neighbour allows a forward entry from one aisle direction only; the generator's
-    # `enterable` asks for both (the planner's route may arrive from either side)
-    from sumo_net.random_gen import enterable
-
-    spec = LotSpec(rows=4, bays_per_row=10)
-    geom = analytic_geometry(spec)
-    one = [b for b in spec.bay_ids if b not in ("r3b5", "r3b6")]
-    assert entry_manoeuvre(geom, "r3b5", parked_footprints(geom, one)) is not None
-    assert not enterable(geom, "r3b5", one)
-    both = [b for b in one if b != "r3b4"]
-    assert enterable(geom, "r3b5", both)

@@ -241,3 +241,15 @@ def test_e3_is_e1_with_both_goal_neighbours_parked() -> None:
     assert set(e3.occupied) == set(e1.occupied) | {"r3b8"}
     assert {"r3b6", "r3b8"} <= set(e3.occupied)
     assert e3.traffic == () and e3.leaving == () and resolve_scenario("e3") == e3
+
+
+def test_random_goals_are_not_eased() -> None:
+    """Occupancy falls as drawn: goals between two parked cars are common (issue 9)."""
+    both, fractions = 0, []
+    for seed in range(40):
+        s = random_scenario(seed)
+        bay = analytic_geometry(s.lot).bay(s.goal_bay)
+        both += {f"r{bay.row}b{bay.index - 1}", f"r{bay.row}b{bay.index + 1}"} <= set(s.occupied)
+        fractions.append(len(s.occupied) / (s.lot.n_bays - 1))
+    assert both >= 8  # 13 of these 40 seeds
+    assert 0.29 <= min(fractions) and max(fractions) <= 0.96 and max(fractions) > 0.9
