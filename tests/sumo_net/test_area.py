@@ -260,3 +260,15 @@ def test_direct_construction_validates_kinds() -> None:
         Scenario("a", None, start, goal=goal)
     with pytest.raises(ScenarioError, match="give exactly one goal"):
         Scenario("a", None, start, area=area)
+
+
+def test_free_area_example_in_docs_loads(tmp_path: Path) -> None:
+    doc = Path(__file__).parents[2] / "docs" / "scenarios.md"
+    blocks = [b.split("```", 1)[0] for b in doc.read_text().split("```toml\n")[1:]]
+    (yard,) = [b for b in blocks if "[area]" in b]
+    p = tmp_path / "yard.toml"
+    p.write_text(yard)
+    s = load_scenario(p)
+    assert s.kind == "area" and len(s.obstacles) == 2 and s.park == "reverse"
+    assert s.goal == Pose(23.5, 7.5, 3.14159) and s.vehicle == VehicleSpec(wheelbase=2.8)
+    assert s.traffic[0].route == ("in", "out")
