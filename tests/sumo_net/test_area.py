@@ -272,3 +272,17 @@ def test_free_area_example_in_docs_loads(tmp_path: Path) -> None:
     assert s.kind == "area" and len(s.obstacles) == 2 and s.park == "reverse"
     assert s.goal == Pose(23.5, 7.5, 3.14159) and s.vehicle == VehicleSpec(wheelbase=2.8)
     assert s.traffic[0].route == ("in", "out")
+
+
+def test_lot_with_a_goal_pose() -> None:
+    e1 = builtin_scenario("e1")
+    pose = analytic_geometry(e1.lot).bay("r3b7").parked_pose(reverse=True)
+    s = Scenario("p", e1.lot, e1.ego_start, goal=pose, occupied=e1.occupied)
+    assert s.kind == "lot" and s.goal_bay is None and s.goal_poses() == (pose,)
+    assert load_scenario_text(scenario_to_toml(s)) == s
+    with pytest.raises(ScenarioError, match=r"ego\.goal = .* outside the drivable area"):
+        Scenario("p", e1.lot, e1.ego_start, goal=Pose(1.0, 1.0, 0.0))
+
+
+def load_scenario_text(text: str) -> Scenario:
+    return scenario_from_dict(tomllib.loads(text))

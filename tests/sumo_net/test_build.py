@@ -181,3 +181,27 @@ def test_route_file_lets_cosim_add_the_ego(built_e1: BuiltScenario, libsumo_sim)
     assert ls.vehicle.getPosition("ego") == pytest.approx((fx, fy), abs=1e-6)
     assert ls.vehicle.getLength("ego") == pytest.approx(4.5)
     assert ls.vehicle.getWidth("ego") == pytest.approx(1.8)
+
+
+def _sumo_quiet(cfg: Path) -> None:
+    proc = subprocess.run(
+        [find_binary("sumo"), "-c", str(cfg), "--end", "20"],
+        capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert not re.search(r"(?i)error|warning", proc.stdout + proc.stderr), proc.stderr
+
+
+def test_tpcap_area_and_island_lot_load_without_errors_or_warnings(tmp_path: Path) -> None:
+    from sumo_net import import_tpcap
+
+    case = Path(__file__).parent / "data" / "tpcap" / "Case4.csv"  # 33 obstacles, one lane
+    built = build(import_tpcap(case), tmp_path / "case4")
+    assert set(built.geometry.lanes) == {"in"} and len(built.geometry.obstacles) == 33
+    _sumo_quiet(built.sumocfg_file)
+    lot = LotSpec(rows=4, bays_per_row=5, islands=True)
+    s = Scenario("isl", lot, lot.layout.entrance_pose, "r2b2", ("r1b2", "r3b0"))
+    built = build(s, tmp_path / "isl")
+    assert len(built.geometry.obstacles) == 1
+    assert 'id="island_0"' in built.additional_file.read_text()
+    _sumo_quiet(built.sumocfg_file)
