@@ -587,6 +587,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
     """TOML text that `load_scenario` reads back to an equal Scenario."""
     s = scenario
     out = [f"name = {_toml_value(s.name)}", f"timeout = {_toml_value(s.timeout)}", ""]
+    if s.source.startswith("tpcap:"):  # say where an imported case came from, and its shift
+        out.insert(0, f"# {s.source.splitlines()[0]}; benchmark coordinates = these + origin [m]")
     out += _toml_place(s)
     out += ["[ego]", f"start = {_toml_pose(s.ego_start)}"]
     if s.goal is not None:

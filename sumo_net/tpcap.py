@@ -45,6 +45,7 @@ class TpcapCase:
     goal: Pose
     obstacles: tuple[Ring, ...]
     origin: tuple[int, int]  # [m] subtracted from the file's x and y
+    box: Ring  # the area: BOX_MARGIN around start and goal, counter-clockwise
 
 
 def _fields(text: str, where: str) -> list[Decimal]:
@@ -103,20 +104,16 @@ def parse_tpcap(text: str, where: str = "TPCAP case") -> TpcapCase:
     def local(x: Decimal, y: Decimal) -> tuple[float, float]:
         return float(x - ox), float(y - oy)
 
+    x0, y0 = local(min(xs) - margin, min(ys) - margin)
+    x1, y1 = local(max(xs) + margin, max(ys) + margin)
+    box = ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
     start = Pose(*local(v[0], v[1]), float(v[2]))
     goal = Pose(*local(v[3], v[4]), float(v[5]))
     obstacles, i = [], 7 + n
     for c in counts:
         obstacles.append(tuple(local(v[i + 2 * j], v[i + 2 * j + 1]) for j in range(c)))
         i += 2 * c
-    return TpcapCase(start, goal, tuple(obstacles), origin)
-
-
-def box_around(start: Pose, goal: Pose, margin: float = BOX_MARGIN) -> Ring:
-    """The axis-aligned box ``margin`` [m] around both poses, counter-clockwise."""
-    x0, x1 = min(start.x, goal.x) - margin, max(start.x, goal.x) + margin
-    y0, y1 = min(start.y, goal.y) - margin, max(start.y, goal.y) + margin
-    return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+    return TpcapCase(start, goal, tuple(obstacles), origin, box)
 
 
 def tpcap_scenario(case: TpcapCase, name: str, source: str = "") -> Scenario:
@@ -129,7 +126,7 @@ def tpcap_scenario(case: TpcapCase, name: str, source: str = "") -> Scenario:
         lot=None,
         ego_start=case.start,
         goal=case.goal,
-        area=box_around(case.start, case.goal),
+        area=case.box,
         obstacles=case.obstacles,
         vehicle=TPCAP_VEHICLE,
         timeout=TPCAP_TIMEOUT,

@@ -71,7 +71,9 @@ def test_round_trip_case_toml_scenario(name: str, tmp_path: Path) -> None:
     assert back == s
     assert back.obstacles == s.obstacles and back.area == s.area
     assert (back.ego_start, back.goal, back.vehicle) == (s.ego_start, s.goal, s.vehicle)
-    assert scenario_to_toml(back) == scenario_to_toml(s)
+    first, rest = scenario_to_toml(s).split("\n", 1)
+    assert first.startswith(f"# tpcap:{CASES / name}.csv origin=(") and "+ origin" in first
+    assert scenario_to_toml(back) == rest  # the provenance comment is not data
     assert resolve_scenario(str(CASES / f"{name}.csv")) == s
     assert resolve_scenario(str(p)) == s
 
