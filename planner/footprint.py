@@ -223,7 +223,7 @@ class FootprintChecker:
     its distance transform in cells) and ``geo`` are what the search uses directly.
     """
 
-    def __init__(self, grid: OccupancyGrid, car: CarShape, margin: float = 0.2) -> None:
+    def __init__(self, grid: OccupancyGrid, car: CarShape, margin: float = 0.1) -> None:
         if not isinstance(grid, OccupancyGrid):
             raise PlannerError(f"grid must be a planner.OccupancyGrid, got {type(grid).__name__}")
         if not isinstance(car, CarShape):

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from planner import reeds_shepp as rs
-from planner.footprint import any_collision, collides_one
+from planner.footprint import collides_one
 
 # ---- float parameters (vector P) ----
 (
@@ -161,20 +161,34 @@ def _rs_cost(segs, word, gear0, P):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _rs_free(occ, edt, geo, x, y, psi, word, segs, P):  # pragma: no cover - compiled
+    """Is the Reeds-Shepp path free? Coarse pass (every 8th pose, most paths fail there), then
+    the poses in between."""
     poses, _gear = rs.rs_sample(x, y, psi, word, segs, P[P_RADIUS], P[P_SAMPLE])
-    return not any_collision(occ, edt, geo, poses[1:])
+    n = poses.shape[0]
+    for k in range(n - 1, 0, -8):
+        if collides_one(occ, edt, geo, poses[k, 0], poses[k, 1], poses[k, 2]):
+            return False
+    for k in range(1, n):
+        if (n - 1 - k) % 8 != 0 and collides_one(
+            occ, edt, geo, poses[k, 0], poses[k, 1], poses[k, 2]
+        ):
+            return False
+    return True
 
 
 @njit(cache=True)
 def _analytic(occ, edt, geo, node, nf, ni, goals, P, Q, inc_f, inc_i):  # pragma: no cover
-    """Try the shortest few Reeds-Shepp paths from ``node`` to every goal; keep a cheaper one."""
+    """Try the shortest Reeds-Shepp path (a few near a goal) from ``node`` to every goal; keep a
+    cheaper one that is free."""
     x, y, psi, g0 = nf[node, 0], nf[node, 1], nf[node, 2], nf[node, 3]
     found = False
     for gi in range(goals.shape[0]):
         lx, ly, lphi = rs.to_local(x, y, psi, goals[gi, 0], goals[gi, 1], goals[gi, 2], P[P_RADIUS])
         words, segs, lengths = rs.rs_candidates(lx, ly, lphi)
         order = np.argsort(lengths)
-        for t in range(min(Q[Q_RS_TRIES], len(order))):
+        # near a goal the shortest word often grazes a neighbour: try a few more there
+        tries = Q[Q_RS_TRIES] if lengths[order[0]] * P[P_RADIUS] < P[P_ANALYTIC_DIST] else 1
+        for t in range(min(tries, len(order))):
             k = order[t]
             cost = g0 + _rs_cost(segs[k], words[k], ni[node, 1], P)
             if cost >= inc_f[0]:
@@ -323,7 +337,7 @@ def search_chunk(
 
 @njit(cache=True)
 def trace(nf, ni, inc_f, inc_i, goals, P, Q):  # pragma: no cover - compiled
-    """Poses (k, 3) and gears (k,) from the start to the goal of the incumbent solution."""
+    """Poses (k, 3) and arrival gears (k,) from the start to the goal of the incumbent solution."""
     chain = []
     node = inc_i[0]
     while node >= 0:
@@ -349,7 +363,6 @@ def trace(nf, ni, inc_f, inc_i, goals, P, Q):  # pragma: no cover - compiled
         par = ni[child, 0]
         g = ni[child, 1]
         frac = (ni[child, 2] - mid) / mid if mid > 0 else 0.0
-        gear[k - 1] = g
         for q in range(1, n_sub + 1):
             px, py, pp = arc(
                 nf[par, 0], nf[par, 1], nf[par, 2], frac * P[P_KMAX], g * P[P_STEP] * q / n_sub
@@ -363,11 +376,9 @@ def trace(nf, ni, inc_f, inc_i, goals, P, Q):  # pragma: no cover - compiled
             nf[node, 0], nf[node, 1], nf[node, 2], word, inc_f[1:6].copy(), P[P_RADIUS], P[P_SAMPLE]
         )
         if poses.shape[0] > 1:
-            gear[k - 1] = gr[0]
             for q in range(1, poses.shape[0]):
                 out[k, 0], out[k, 1], out[k, 2] = poses[q, 0], poses[q, 1], poses[q, 2]
                 gear[k] = gr[q]
                 k += 1
-    if k == 1:
-        gear[0] = 1
+    gear[0] = gear[1] if k > 1 else 1
     return out[:k], gear[:k]

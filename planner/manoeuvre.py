@@ -40,18 +40,18 @@ class SearchConfig:
     steering ``steer_change_cost`` per full-lock change. ``heuristic_weight`` > 1 trades length
     for speed. The search stops at ``max_expansions`` or ``max_seconds`` (None: no limit), and
     after a first solution goes on for up to ``extra_expansions`` looking for a cheaper one. It
-    stays within ``window`` of the box round start and goals. Reeds-Shepp expansions are tried
-    with the ``rs_tries`` shortest words, every expansion within ``analytic_distance`` of a goal,
-    less often further away.
+    stays within ``window`` of the box round start and goals. A Reeds-Shepp expansion is tried
+    every expansion within twice ``analytic_distance`` of a goal, less often further away; it
+    tries the shortest word, and the ``rs_tries`` shortest within ``analytic_distance``.
     """
 
-    margin: float = 0.2  # [m]
+    margin: float = 0.1  # [m] (0.2 does not fit 45- and 60-degree bays: 0.13-0.17 m gaps)
     pos_tol: float = 0.1  # [m]
     heading_tol: float = 0.05  # [rad]
     max_expansions: int = 100_000
     max_seconds: float | None = 5.0  # [s]
     step: float = 0.6  # [m]
-    steer_samples: int = 5
+    steer_samples: int = 3
     cell: float = 0.3  # [m]
     heading_bins: int = 72
     sample_step: float = 0.1  # [m] spacing of collision checks and of the output poses
@@ -62,7 +62,7 @@ class SearchConfig:
     heuristic_weight: float = 1.0
     extra_expansions: int = 200
     window: float = 12.0  # [m]
-    rs_tries: int = 4
+    rs_tries: int = 3
     analytic_distance: float = 3.0  # [m]
 
     def __post_init__(self) -> None:
@@ -103,8 +103,10 @@ class SearchConfig:
 class Manoeuvre:
     """A planned manoeuvre: poses (k, 3) [m, m, rad] of the rear axle, <= sample_step apart.
 
-    ``gear[i]`` (+1 forward, -1 reverse) drives from pose i to pose i+1 (the last repeats the one
-    before); ``cusps`` are the indices where the gear changes (the car stops there); ``length``
+    ``gear[i]`` (+1 forward, -1 reverse) is the gear in which the car drives from pose i-1 into
+    pose i (``gear[0]`` repeats ``gear[1]``), as control's orientation marks take it: poses and
+    gear stack into marks (k, 4). ``cusps`` are the indices i where the car stops and changes gear
+    (``gear[i + 1] != gear[i]``): the last pose of one gear, the first of the next; ``length``
     [m] is the distance driven, ``seconds`` the planning wall time, ``expansions`` the search's
     node expansions, ``goal_index`` which of the goals was reached, ``cost`` the search cost.
     """
@@ -128,7 +130,11 @@ class Manoeuvre:
     def reverse_length(self) -> float:
         """Distance [m] driven in reverse."""
         d = np.hypot(*np.diff(self.poses[:, :2], axis=0).T)
-        return float(d[self.gear[:-1] < 0].sum())
+        return float(d[self.gear[1:] < 0].sum())
+
+    def marks(self) -> NDArray[np.float64]:
+        """Poses and gear as orientation marks (k, 4): x, y, heading [rad], gear."""
+        return np.column_stack([self.poses, self.gear.astype(float)])
 
     def segments(self) -> list[tuple[NDArray[np.float64], int]]:
         """Single-gear pieces (poses, gear); neighbours share the cusp pose."""
@@ -136,7 +142,7 @@ class Manoeuvre:
         out = []
         for a, b in zip(bounds[:-1], bounds[1:], strict=True):
             if b > a:
-                out.append((self.poses[a : b + 1].copy(), int(self.gear[a])))
+                out.append((self.poses[a : b + 1].copy(), int(self.gear[a + 1])))
         return out
 
 
@@ -313,7 +319,7 @@ class _State:
 
     def result(self, index: NDArray[np.int64], seconds: float) -> Manoeuvre:
         poses, gear = H.trace(self.nf, self.ni, self.inc_f, self.inc_i, self.goals, self.P, self.Q)
-        cusps = np.flatnonzero(gear[1:-1] != gear[:-2]) + 1 if len(gear) > 2 else np.zeros(0, int)
+        cusps = np.flatnonzero(gear[2:] != gear[1:-1]) + 1 if len(gear) > 2 else np.zeros(0, int)
         length = float(np.hypot(*np.diff(poses[:, :2], axis=0).T).sum()) if len(poses) > 1 else 0.0
         return Manoeuvre(
             poses=poses,

@@ -490,8 +490,9 @@ def rs_advance(x, y, psi, kind, s, radius):  # pragma: no cover - compiled
 def rs_sample(x0, y0, psi0, word, segs, radius, step):  # pragma: no cover - compiled
     """Poses (k, 3) along a path from (x0, y0, psi0), at most ``step`` [m] apart, and gears (k,).
 
-    ``gear[i]`` is the gear (+1/-1) of the motion from pose i to pose i+1 (the last repeats the
-    one before). Zero-length segments are skipped; the last pose is the path's end exactly.
+    ``gear[i]`` is the gear (+1/-1) in which the car drives from pose i-1 into pose i (``gear[0]``
+    repeats ``gear[1]``), so the last pose of a run of one gear is the cusp where it stops.
+    Zero-length segments are skipped; the last pose is the path's end exactly.
     """
     total = 0.0
     for m in range(5):
@@ -512,7 +513,6 @@ def rs_sample(x0, y0, psi0, word, segs, radius, step):  # pragma: no cover - com
             continue
         g = 1 if s > 0.0 else -1
         n = max(1, int(math.ceil(abs(s) * radius / step)))
-        gear[k - 1] = g
         for q in range(1, n + 1):
             px, py, pp = rs_advance(x, y, psi, kind, s * q / n, radius)
             out[k, 0] = px
@@ -521,6 +521,8 @@ def rs_sample(x0, y0, psi0, word, segs, radius, step):  # pragma: no cover - com
             gear[k] = g
             k += 1
         x, y, psi = out[k - 1, 0], out[k - 1, 1], out[k - 1, 2]
+    if k > 1:
+        gear[0] = gear[1]
     return out[:k], gear[:k]
 
 
