@@ -162,6 +162,24 @@ def test_segments_split_at_cusps(tight) -> None:
     np.testing.assert_array_equal(segs[-1][0][-1], m.poses[-1])
 
 
+def test_gear_is_the_direction_of_travel(tight) -> None:
+    """gear[i] is the gear driven from pose i-1 into pose i: the step's sign along the heading."""
+    geo, _rects, checker, goals = tight
+    m = plan_manoeuvre(_start(geo), goals, checker, CAR)
+    step = np.diff(m.poses[:, :2], axis=0)
+    along = step[:, 0] * np.cos(m.poses[:-1, 2]) + step[:, 1] * np.sin(m.poses[:-1, 2])
+    np.testing.assert_array_equal(np.sign(along).astype(int), m.gear[1:])
+    assert m.gear[0] == m.gear[1]
+    for c in m.cusps:
+        assert m.gear[c] != m.gear[c + 1]
+    assert m.marks().shape == (len(m.poses), 4)
+    # never tighter than the car can turn: the turn per step is at most that of an arc at R_min
+    # over the step's chord
+    dpsi = np.abs((np.diff(m.poses[:, 2]) + math.pi) % (2 * math.pi) - math.pi)
+    chord = np.hypot(*step.T)
+    assert (dpsi <= 2 * np.arcsin(chord / (2 * CAR.min_radius)) + 1e-9).all()
+
+
 def test_deterministic(tight) -> None:
     """The same input gives the same manoeuvre, pose for pose."""
     geo, _rects, checker, goals = tight
