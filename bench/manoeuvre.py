@@ -112,16 +112,19 @@ def setup(seed: int, car: CarShape, margin: float, fill: bool = False) -> dict:
     )  # fmt: skip
 
 
-def plan(case: dict, car: CarShape, cfg: SearchConfig, with_field: bool) -> dict:
-    """One timed plan; returns time [s], expansions, found, goal, length, reverse length."""
+def plan(case: dict, car: CarShape, cfg: SearchConfig, with_field: bool, repeat: int = 1) -> dict:
+    """Timed plan (best wall time of ``repeat``); time [s], expansions, found, goal, lengths."""
     kw = dict(field=case["field"], cost_to_go=case["ctg"]) if with_field else {}
-    t0 = time.perf_counter()
-    try:
-        m = plan_manoeuvre(case["start"], case["goals"], case["checker"], car, cfg, **kw)
-    except NoPathError as exc:
-        dt = time.perf_counter() - t0
-        return dict(t=dt, exp=-1, ok=False, goal=-1, length=0.0, rev=0.0, why=str(exc)[:60])
-    dt = time.perf_counter() - t0
+    dt = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        try:
+            m = plan_manoeuvre(case["start"], case["goals"], case["checker"], car, cfg, **kw)
+        except NoPathError as exc:
+            dt = min(dt, time.perf_counter() - t0)
+            why = str(exc)[:70]
+            return dict(t=dt, exp=-1, ok=False, goal=-1, length=0.0, rev=0.0, cusps=0, why=why)
+        dt = min(dt, time.perf_counter() - t0)
     return dict(
         t=dt, exp=m.expansions, ok=True, goal=m.goal_index, length=m.length,
         rev=m.reverse_length, cusps=len(m.cusps), why="",
@@ -148,20 +151,24 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0-49", help="e.g. 0-49 or 1,4,7")
     ap.add_argument("--max-seconds", type=float, default=5.0, help="per plan limit [s]")
+    ap.add_argument("--margin", type=float, default=0.1, help="clearance round the car [m]")
+    ap.add_argument("--repeat", type=int, default=3, help="best wall time of N plans")
+    ap.add_argument("--fill", action="store_true", help="every bay but the goal taken")
     args = ap.parse_args(argv)
     car = CarShape()
-    cfg = SearchConfig(max_seconds=args.max_seconds)
+    cfg = SearchConfig(max_seconds=args.max_seconds, margin=args.margin)
     warm_up(car, cfg)
-    print(f"random:{args.seeds}, resolution {RESOLUTION} m, car {car.length} x {car.width} m, "
-          f"R_min {car.min_radius:.2f} m; JIT warm-up excluded")  # fmt: skip
+    print(f"random:{args.seeds}{' (all bays but the goal taken)' if args.fill else ''}, "
+          f"resolution {RESOLUTION} m, margin {cfg.margin} m, car {car.length} x {car.width} m, "
+          f"R_min {car.min_radius:.2f} m; best of {args.repeat}; JIT warm-up excluded")  # fmt: skip
     print("| seed | occ | field [ms] | cost-to-go [ms] | field-h [ms] | exp | RS-only [ms] | exp "
           "| goal (f/r) | length [m] | reverse [m] |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     with_f, without = [], []
     for seed in parse_seeds(args.seeds):
-        case = setup(seed, car, cfg.margin)
-        a = plan(case, car, cfg, True)
-        b = plan(case, car, cfg, False)
+        case = setup(seed, car, cfg.margin, args.fill)
+        a = plan(case, car, cfg, True, args.repeat)
+        b = plan(case, car, cfg, False, args.repeat)
         with_f.append(a)
         without.append(b)
         goal = {0: "nose", 1: "back", -1: "-"}
