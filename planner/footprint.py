@@ -168,6 +168,7 @@ def collides_one(occ, edt, geo, x, y, psi):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def collides_many(occ, edt, geo, poses):  # pragma: no cover - compiled
+    """collides_one for each pose (n, 3) -> bool (n,)."""
     out = np.empty(poses.shape[0], dtype=np.bool_)
     for k in range(poses.shape[0]):
         out[k] = collides_one(occ, edt, geo, poses[k, 0], poses[k, 1], poses[k, 2])
@@ -176,6 +177,7 @@ def collides_many(occ, edt, geo, poses):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def any_collision(occ, edt, geo, poses):  # pragma: no cover - compiled
+    """Does any of the poses (n, 3) collide? Stops at the first that does."""
     for k in range(poses.shape[0]):
         if collides_one(occ, edt, geo, poses[k, 0], poses[k, 1], poses[k, 2]):
             return True

@@ -236,7 +236,6 @@ def plan_manoeuvre(
         raise PlannerError(f"checker must be a FootprintChecker, got {type(checker).__name__}")
     s = _pose(start, "start")
     goal_arr = _goals(goals)
-    occ, edt, geo = checker.occ, checker.edt, checker.geo
     if checker.collides(s)[0]:
         raise NoPathError(
             f"start ({s[0]:.2f}, {s[1]:.2f}, {s[2]:.2f}) is in collision: the car's rectangle "
@@ -254,6 +253,13 @@ def plan_manoeuvre(
     lo, n = _window(s, use, checker, cfg)
     P, Q = _parameters(car, cfg, lo, n, field is not None)
     state = _State(cfg, n, s, use, goff, fc, fgeo, P, Q)
+    _run(state, checker, cfg, t0)
+    return state.result(index, time.perf_counter() - t0)
+
+
+def _run(state: _State, checker: FootprintChecker, cfg: SearchConfig, t0: float) -> None:
+    """Run the compiled search in chunks until it ends; NoPathError when nothing was found."""
+    occ, edt, geo = checker.occ, checker.edt, checker.geo
     status = H.RUNNING
     search: Any = H.search_chunk
     while status in (H.RUNNING, H.GROW):
@@ -275,7 +281,6 @@ def plan_manoeuvre(
             f"(max_expansions={cfg.max_expansions}); the goal cannot be reached by this car "
             "within the search window, or needs a larger limit"
         )
-    return state.result(index, time.perf_counter() - t0)
 
 
 class _State:
@@ -312,12 +317,14 @@ class _State:
             setattr(self, name, new)
 
     def arrays(self) -> tuple:
+        """The arguments of hybrid_astar.search_chunk after the checker's three."""
         return (
             self.nf, self.ni, self.hf, self.hi, self.best, self.closed, self.goals, self.goff,
             self.fc, self.fgeo, self.P, self.Q, self.C, self.inc_f, self.inc_i,
         )  # fmt: skip
 
     def result(self, index: NDArray[np.int64], seconds: float) -> Manoeuvre:
+        """The best solution traced back into a Manoeuvre (``index``: goal numbers as given)."""
         poses, gear = H.trace(self.nf, self.ni, self.inc_f, self.inc_i, self.goals, self.P, self.Q)
         cusps = np.flatnonzero(gear[2:] != gear[1:-1]) + 1 if len(gear) > 2 else np.zeros(0, int)
         length = float(np.hypot(*np.diff(poses[:, :2], axis=0).T).sum()) if len(poses) > 1 else 0.0
