@@ -150,6 +150,27 @@ def test_forward_nose_in_where_it_fits() -> None:
     assert (m.gear > 0).all()
 
 
+@pytest.mark.parametrize("direction", [1, -1])
+def test_angled_bay_both_neighbours_parked(direction: int) -> None:
+    """45-degree bays (0.13-0.17 m beside the neighbours), margin 0.1 m: entered from the aisle
+    in the bays' lean (forward) and against it (it backs in or turns); collision-free."""
+    spec = sumo_net.LotSpec(rows=4, bays_per_row=14, bay_angle=math.pi / 4)
+    geo = sumo_net.analytic_geometry(spec)
+    rects = sumo_net.parked_footprints(geo, [b.id for b in geo.bays if b.id != GOAL])
+    grid = sumo_net.occupancy_grid(geo, 0.1, obstacles=rects, inflation=0.0)
+    checker = FootprintChecker(grid, CAR, 0.1)
+    goals = _goals(geo)
+    entry = np.asarray(geo.bay(GOAL).entry)
+    heading = 0.0 if direction > 0 else math.pi
+    start = (entry[0] - direction * 10.0, entry[1] - spec.aisle_width / 2, heading)
+    m = plan_manoeuvre(start, goals, checker, CAR, SearchConfig(margin=0.1, max_seconds=None))
+    _assert_collision_free(m, geo, rects)
+    if direction > 0:
+        assert m.goal_index == 0 and len(m.cusps) == 0
+    else:
+        assert len(m.cusps) >= 1
+
+
 def test_segments_split_at_cusps(tight) -> None:
     """segments(): single-gear pieces that share their cusp poses and cover the whole path."""
     geo, _rects, checker, goals = tight
