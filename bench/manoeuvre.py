@@ -10,7 +10,10 @@ nose-in or backed-in (the cheaper, ``park="any"``), on the grid of true obstacle
 Each manoeuvre is planned twice, side by side: with the field's cost-to-go in the heuristic and
 with the Reeds-Shepp distance alone. Printed: per seed time and expansions of both, then median
 and max of each, their ratios, and how many found a path. Numba compilation is done once before
-timing (JIT warm-up excluded); the field solve and the cost-to-go pass are timed apart.
+timing (JIT warm-up excluded); the field solve and the cost-to-go pass are timed apart. Times are
+the best of ``--repeat`` plans (default 3: the machine is shared); ``--margin`` is the clearance
+round the car (default 0.1 m; 0.2 m does not fit the 45/60-degree bays, whose neighbours stand
+0.13-0.17 m from a centred car); ``--fill`` takes every bay but the goal (a stress case).
 """
 
 from __future__ import annotations
