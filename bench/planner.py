@@ -5,6 +5,16 @@ Run ``python bench/planner.py`` (full: 200x120 ... 2000x1200) or ``python bench/
 ratio to the paper's Gauss-Seidel measured in the same run, iterations, the share of free cells from
 which steepest descent reaches the goal, and the max-abs error of V = 1 - U against the sparse
 direct solve. Slow methods are skipped where their predicted time exceeds --limit seconds.
+
+Tables of the field-follows-traffic issue (any of these flags runs only the tables named):
+
+- ``--dense``: dense lots (70 % and 90 % of bays taken, ``--dense-size``, default 1000x600): the
+  candidate fast method against the paper's Gauss-Seidel and today's default, side by side.
+  Gauss-Seidel takes about a minute per lot at 1000x600; ``--gs-size 400x240`` runs it on a
+  smaller grid instead (its ratio is then marked) and ``--no-gs`` skips it.
+- ``--refresh``: ``Field.update`` after one car moved against a fresh solve of the same grid, on
+  the e2 scenario's grid at 0.1 m (needs ``sumo_net``, no SUMO run) and on the dense lot.
+- ``--window``: ``planner.window.solve_window`` against a full solve on a 12 x 60 bay lot.
 """
 
 from __future__ import annotations
@@ -16,11 +26,16 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy import ndimage
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planner import METHODS, Field, descent_success, solve_field  # noqa: E402
-from planner.synthetic import car_park, maze  # noqa: E402
+from planner import METHODS, Field, OccupancyGrid, descent_success, solve_field  # noqa: E402
+from planner.synthetic import INFLATION, car_park, maze  # noqa: E402
+from planner.window import solve_window, window_error  # noqa: E402
+
+FAST = "multigrid-log-fast"  # the candidate for the new default
+TODAY = "multigrid-log"  # today's default
 
 HEADER = (
     "| method | time [s] | GS time / time | iterations | descent success | max-abs err vs direct |"
@@ -138,6 +153,208 @@ def run_maze(repeat: int, seed: int) -> list[dict]:
     return rows
 
 
+def best_of(fn, repeat: int) -> tuple[Field, float]:
+    """(result, best wall time [s]) of ``repeat`` calls of ``fn``."""
+    return side_by_side({"": fn}, repeat)[""]
+
+
+def side_by_side(fns: dict, repeat: int) -> dict:
+    """{name: (result, best wall time [s])}, the calls taking turns, so that load from others
+    on this shared machine falls on each alike."""
+    best = {k: np.inf for k in fns}
+    out = {}
+    for _ in range(repeat):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            out[k] = fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return {k: (out[k], best[k]) for k in fns}
+
+
+def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[dict]:
+    """Dense lots: the fast method, the paper's Gauss-Seidel and today's default side by side."""
+    rows = []
+    print(f"\n## dense lots {size} ({RESOLUTIONS[size]} m): {FAST} against GS and {TODAY}")
+    print(
+        "| bays taken | method | time [s] | GS time / time | today's / time | iterations "
+        "| descent success | max abs dV vs today's |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for occ in (0.7, 0.9):
+        lot = car_park(RESOLUTIONS[size], np.random.default_rng(seed), occupancy=occ)
+        g, go = lot.grid, lot.goal
+        res: dict[str, tuple[Field, float]] = side_by_side(
+            {m: (lambda m=m, g=g, go=go: solve_field(g, go, method=m)) for m in (TODAY, FAST)},
+            repeat,
+        )
+        gs_t, gs_note = None, ""
+        if gs_size is not None:
+            gl = car_park(RESOLUTIONS[gs_size], np.random.default_rng(seed), occupancy=occ)
+            gs, gs_t = best_of(lambda gl=gl: solve_field(gl.grid, gl.goal, "gauss-seidel", 1e-6), 1)
+            gs_note = "" if gs_size == size else f" (GS on {gs_size})"
+            if gs_size == size:
+                res["gauss-seidel"] = (gs, gs_t)
+        ref = res[TODAY][0].v()
+        for m, (f, t) in res.items():
+            share = float(descent_success(f)[f.reachable].mean())
+            gs_r = f"{gs_t / t:.3g}x{gs_note}" if gs_t else "not run"
+            today = f"{res[TODAY][1] / t:.2f}x"
+            err = float(np.abs(f.v() - ref).max())
+            print(
+                f"| {occ:.0%} | {m} | {t:.3f} | {gs_r} | {today} | {f.iterations} | {share:.4%} "
+                f"| {err:.1e} |"
+            )
+            rows.append(
+                {
+                    "table": "dense",
+                    "occupancy": occ,
+                    "method": m,
+                    "seconds": t,
+                    "gs_seconds": gs_t,
+                    "today_ratio": res[TODAY][1] / t,
+                    "descent_success": share,
+                    "dv_vs_today": err,
+                }
+            )
+        sys.stdout.flush()
+    return rows
+
+
+def _e2_grids(shifts: list[float]) -> tuple[OccupancyGrid, tuple[float, float], list]:
+    """e2's grid at 0.1 m as cosim.loop.make_plan builds it (no SUMO run) and the grids with
+    the leaving car moved back out of its bay by each shift [m]."""
+    import sumo_net
+
+    sc = sumo_net.builtin_scenario("e2")
+    geo = sumo_net.analytic_geometry(sc.lot)
+    bays = list(sc.occupied) + [c.bay for c in sc.leaving]
+    rects = sumo_net.parked_footprints(geo, bays)
+    inflation = 0.9 + 0.15  # [m] ego half-width + safety margin, as cosim.loop
+
+    def grid_of(r: np.ndarray) -> OccupancyGrid:
+        return sumo_net.occupancy_grid(geo, 0.1, obstacles=r, inflation=inflation)
+
+    k = bays.index(sc.leaving[0].bay)
+    u = np.asarray(geo.bay(sc.leaving[0].bay).direction, dtype=float)
+    moved = []
+    for d in shifts:
+        r = rects.copy()
+        r[k] = r[k] - d * u[None, :]
+        moved.append((d, grid_of(r)))
+    return grid_of(rects), tuple(float(v) for v in geo.bay(sc.goal_bay).centre), moved
+
+
+def _moved_car_grids(lot, shifts: list[float]) -> list:
+    """The dense lot with the car nearest the goal moved along x by each shift [m] (the raw
+    mask edited, then inflated like ``car_park``)."""
+    h = lot.grid.resolution
+    c = lot.cars[np.argmin(np.hypot(*(lot.cars[:, :2] - np.asarray(lot.goal)).T))]
+    i0, i1 = int(c[0] / h), int(np.ceil(c[2] / h))
+    j0, j1 = int(c[1] / h), int(np.ceil(c[3] / h))
+    out = []
+    for d in shifts:
+        raw = np.array(lot.raw)
+        raw[j0:j1, i0:i1] = False
+        di = int(round(d / h))
+        raw[j0:j1, max(0, i0 + di) : min(raw.shape[1], i1 + di)] = True
+        walled = np.pad(raw, 1, constant_values=True)
+        occ = (ndimage.distance_transform_edt(~walled) * h <= INFLATION)[1:-1, 1:-1]
+        out.append((d, OccupancyGrid(occupied=occ, resolution=h)))
+    return out
+
+
+def run_refresh(repeat: int, seed: int, dense_size: str) -> list[dict]:
+    """Field.update against a fresh solve, after one car moved by each shift."""
+    rows = []
+    shifts = [0.1, 0.3, 1.0]  # [m]
+    cases = []
+    grid, goal, moved = _e2_grids(shifts)
+    cases.append(("e2 0.1 m", grid, goal, moved))
+    lot = car_park(RESOLUTIONS[dense_size], np.random.default_rng(seed), occupancy=0.7)
+    cases.append((f"dense 70 % {dense_size}", lot.grid, lot.goal, _moved_car_grids(lot, shifts)))
+    print("\n## refresh: Field.update after one car moved, against a fresh solve of that grid")
+    print(
+        "| grid | method | car moved [m] | fresh [ms] | update [ms] | fresh / update "
+        "| iterations fresh / update | max abs dV | max abs dW (V > 1e-8) | descent success |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name, g0, gl, grids in cases:
+        for m in (TODAY, FAST):
+            old = solve_field(g0, gl, method=m)
+            for d, g in grids:
+                both = side_by_side(
+                    {
+                        "fresh": lambda g=g, gl=gl, m=m: solve_field(g, gl, method=m),
+                        "update": lambda g=g, old=old: old.update(g),
+                    },
+                    repeat,
+                )
+                (fresh, t_f), (new, t_u) = both["fresh"], both["update"]
+                dv = float(np.abs(new.v() - fresh.v()).max())
+                sel = fresh.reachable & (fresh.v() > 1e-8)
+                dw = float(np.abs(new.potential - fresh.potential)[sel].max())
+                share = float(descent_success(new)[new.reachable].mean())
+                print(
+                    f"| {name} | {m} | {d:g} | {t_f * 1e3:.1f} | {t_u * 1e3:.1f} | "
+                    f"{t_f / t_u:.2f}x | {fresh.iterations} / {new.iterations} | {dv:.1e} "
+                    f"| {dw:.1e} | {share:.4%} |"
+                )
+                rows.append(
+                    {
+                        "table": "refresh",
+                        "grid": name,
+                        "method": m,
+                        "shift_m": d,
+                        "fresh_s": t_f,
+                        "update_s": t_u,
+                        "dv": dv,
+                        "dw": dw,
+                        "descent": share,
+                    }
+                )
+            sys.stdout.flush()
+    return rows
+
+
+def run_window(seed: int) -> list[dict]:
+    """solve_window against a full solve on a 12 x 60 bay lot at 0.1 m, 70 % of bays taken."""
+    import sumo_net
+
+    geo = sumo_net.analytic_geometry(sumo_net.LotSpec(rows=12, bays_per_row=60))
+    rng = np.random.default_rng(seed)
+    ids = [b.id for b in geo.bays]
+    goal_bay = ids[-40]
+    taken = [b for b in ids if b != goal_bay and rng.random() < 0.7]
+    rects = sumo_net.parked_footprints(geo, taken)
+    grid = sumo_net.occupancy_grid(geo, 0.1, obstacles=rects, inflation=0.9 + 0.15)
+    goal = tuple(float(v) for v in geo.bay(goal_bay).centre)
+    free = np.argwhere(~grid.occupied)
+    j, i = free[np.argmin(free[:, 1] * 100_000 + free[:, 0])]  # the entrance corner
+    start = grid.cell_to_world(int(i) + 15, int(j) + 15)
+    print(f"\n## window on a 12 x 60 bay lot, {grid.shape[1]}x{grid.shape[0]} cells at 0.1 m")
+    print(
+        "| solve | time [s] | full / window | window cells | max abs dW on route | "
+        "max abs dW in window | max rel dW | median abs dW | path apart [m] |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    full, t_full = best_of(lambda: solve_field(grid, goal), 1)
+    n_full = int(full.reachable.sum())
+    print(f"| full ({full.method}) | {t_full:.2f} | 1x | {n_full} | 0 | 0 | 0 | 0 | 0 |")
+    rows = [{"table": "window", "solve": "full", "seconds": t_full}]
+    for band, factor in ((6.0, 4), (8.0, 4), (8.0, 2)):
+        win, t = best_of(
+            lambda b=band, f=factor: solve_window(grid, goal, start, band=b, factor=f), 1
+        )
+        e = window_error(win, full)
+        print(
+            f"| band {band:g} m, coarse x{factor} | {t:.2f} | {t_full / t:.1f}x | "
+            f"{int(win.field.reachable.sum())} | {e['route_max_dw']:.1e} | {e['max_dw']:.2f} | "
+            f"{e['max_rel_dw']:.3f} | {e['median_dw']:.1e} | {e['path_m']:.2f} |"
+        )
+        rows.append({"table": "window", "band": band, "factor": factor, "seconds": t, **e})
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -151,7 +368,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--occupancy", type=float, default=0.35, help="share of bays taken")
     ap.add_argument("--no-maze", action="store_true", help="skip the maze")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON here")
+    ap.add_argument("--dense", action="store_true", help="dense-lot table (70 %% and 90 %%)")
+    ap.add_argument("--dense-size", choices=list(RESOLUTIONS), default="1000x600")
+    ap.add_argument("--gs-size", choices=list(RESOLUTIONS), help="run GS on this grid instead")
+    ap.add_argument("--no-gs", action="store_true", help="dense table without Gauss-Seidel")
+    ap.add_argument("--refresh", action="store_true", help="refresh-vs-fresh table")
+    ap.add_argument("--window", action="store_true", help="window-vs-full table (12 x 60 lot)")
     args = ap.parse_args(argv)
+    if args.dense or args.refresh or args.window:
+        warm = car_park(0.5, np.random.default_rng(0))
+        for m in (TODAY, FAST):
+            f = solve_field(warm.grid, warm.goal, method=m)
+            f.update(warm.grid)
+        solve_window(warm.grid, warm.goal, warm.start, factor=2)
+        rows = []
+        if args.dense:
+            gs = None if args.no_gs else (args.gs_size or args.dense_size)
+            rows += run_dense(args.dense_size, gs, args.repeat, args.seed)
+        if args.refresh:
+            rows += run_refresh(args.repeat, args.seed, args.dense_size)
+        if args.window:
+            rows += run_window(args.seed)
+        if args.json:
+            args.json.write_text(json.dumps(rows, indent=1))
+        return 0
     sizes = args.sizes or (["200x120", "400x240"] if args.quick else list(RESOLUTIONS))
     # compile (numba, cached on disk) outside the timings
     warm = car_park(0.5, np.random.default_rng(0))

@@ -364,3 +364,31 @@ def descent_defects(pot, unknown):  # pragma: no cover - compiled
             ) or not (c < np.inf):
                 bad[j, i] = True
     return bad
+
+
+@njit(cache=True)
+def residual_restrict(x, b, fixed, fixed_c, out, scale):  # pragma: no cover - compiled
+    """Coarse rhs ``scale`` * sum over the 2 x 2 children of r = b - A x (``residual`` fused
+    into ``restrict_sum``: no fine residual array, one pass less)."""
+    nyc, nxc = out.shape
+    ny, nx = x.shape
+    for jc in range(nyc):
+        for ic in range(nxc):
+            if fixed_c[jc, ic]:
+                out[jc, ic] = 0.0
+                continue
+            s = 0.0
+            for dj in range(2):
+                j = 2 * jc - 1 + dj
+                if j < 1 or j > ny - 2:
+                    continue
+                for di in range(2):
+                    i = 2 * ic - 1 + di
+                    if i < 1 or i > nx - 2 or fixed[j, i]:
+                        continue
+                    s += (
+                        b[j, i]
+                        - x[j, i]
+                        + 0.25 * (x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i])
+                    )
+            out[jc, ic] = scale * s

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from planner import _kernels as K
+from planner import fastsolve as F
 from planner import solvers as S
 from planner.errors import DescentError, NoPathError, PlannerError
 from planner.grid import OccupancyGrid
@@ -25,6 +26,7 @@ METHODS: tuple[str, ...] = (
     "multigrid-log",
     "log-newton",
     "log-gauss-seidel",
+    "multigrid-log-fast",
 )
 #: The method used when ``method=None``.
 DEFAULT_METHOD = "multigrid-log"
@@ -37,6 +39,7 @@ _DEFAULT_TOL: dict[str, float] = {
     "multigrid-log": 1e-13,
     "log-newton": 1e-10,
     "log-gauss-seidel": 1e-10,
+    "multigrid-log-fast": 1e-13,
 }
 _DEFAULT_MAX_ITER: dict[str, int] = {
     "gauss-seidel": 10_000_000,
@@ -46,6 +49,7 @@ _DEFAULT_MAX_ITER: dict[str, int] = {
     "multigrid-log": 200,
     "log-newton": 200,
     "log-gauss-seidel": 10_000_000,
+    "multigrid-log-fast": 200,
 }
 #: What ``Field.potential`` holds for each solver variable.
 TRANSFORMS = {"U": "U", "V": "-V", "W": "-log V"}
@@ -72,6 +76,8 @@ class Field:
     converged: bool
     reachable: NDArray[np.bool_]
     goal_mask: NDArray[np.bool_]
+    tol: float = math.nan  # the stopping tolerance the solve used
+    max_iter: int = 0  # its iteration cap
 
     def v(self) -> NDArray[np.float64]:
         """V = 1 - U (goal 1, obstacles and unreachable cells 0); may underflow to 0 on mazes."""
@@ -158,6 +164,51 @@ class Field:
         if smooth and len(pts) > 4:
             pts = _smooth_in_free(pts, self.grid, self.reachable)
         return pts
+
+    def update(self, grid: OccupancyGrid) -> Field:
+        """The field on ``grid`` after some cells changed (cars moved), reusing this field.
+
+        ``grid`` must be the same raster (shape, resolution, origin) with any cells occupied or
+        freed, e.g. this field's grid plus moving cars' footprints and sweeps. Same goal cells
+        (those now occupied are dropped), method and tolerance as this field. For the peeled
+        methods (``"multigrid-log"``, ``"multigrid-log-fast"``) this field's W = -log V is the
+        warm start of the V solve and of every peeling round, so the result is the fresh solve's
+        fixed point to the same tolerance (the stopping rule is the same: largest residual below
+        ``tol``, strict descent verified and peeled where it fails). That one car changes V far
+        away by large factors does not matter: nothing is kept that is not re-verified. Other
+        methods solve afresh. Raises PlannerError for another raster, NoPathError if the goal
+        cell is now occupied.
+        """
+        if not isinstance(grid, OccupancyGrid):
+            raise PlannerError(f"grid must be an OccupancyGrid, got {type(grid).__name__}")
+        old = self.grid
+        if (grid.shape, grid.resolution, grid.origin) != (old.shape, old.resolution, old.origin):
+            raise PlannerError(
+                f"update needs the same raster: got shape {grid.shape}, resolution "
+                f"{grid.resolution} m, origin {grid.origin}; this field has {old.shape}, "
+                f"{old.resolution} m, {old.origin}; call solve_field for a new raster"
+            )
+        gi, gj = self.goal_cell
+        if grid.occupied[gj, gi]:
+            raise NoPathError(
+                f"goal ({self.goal[0]:.3f}, {self.goal[1]:.3f}) m lies in an occupied cell "
+                f"({gi}, {gj}) of the updated grid; an obstacle now covers the goal"
+            )
+        goal_mask = self.goal_mask & ~grid.occupied
+        warm = None
+        if self.method in ("multigrid-log", "multigrid-log-fast"):
+            warm = np.pad(self.w(), 1, constant_values=np.inf)
+        tol = _DEFAULT_TOL[self.method] if math.isnan(self.tol) else self.tol
+        iters = self.max_iter or _DEFAULT_MAX_ITER[self.method]
+        return _solve(grid, self.goal, self.goal_cell, goal_mask, self.method, tol, iters, warm)
+
+    def w(self) -> NDArray[np.float64]:
+        """W = -log V (goal 0; inf at obstacles and unreachable cells), exact for "-log V"."""
+        if self.transform == "-log V":
+            return np.where(self.reachable, self.potential, np.inf)
+        v = self.v()
+        with np.errstate(divide="ignore"):
+            return np.where(self.reachable & (v > 0.0), -np.log(np.maximum(v, 1e-320)), np.inf)
 
     def success_share(self) -> float:
         """Share of the reachable free cells from which descent reaches the goal (0..1)."""
@@ -259,16 +310,35 @@ def solve_field(
             f"goal ({gx:.3f}, {gy:.3f}) m lies in an occupied cell ({gi}, {gj}); "
             "choose a goal in free space (obstacles are inflated by the safety range)"
         )
-    t0 = time.perf_counter()
     free = ~grid.occupied
     if goal_radius > 0.0:
         goal_mask = _goal_cells(grid, (gx, gy), goal_radius) & free
     else:
         goal_mask = np.zeros(grid.shape, dtype=bool)
     goal_mask[gj, gi] = True
-    labels, _ = ndimage.label(free)
+    return _solve(grid, (gx, gy), (gi, gj), goal_mask, name, tol_v, iters, None)
+
+
+def _solve(
+    grid: OccupancyGrid,
+    goal: tuple[float, float],
+    cell: tuple[int, int],
+    goal_mask: NDArray[np.bool_],
+    name: str,
+    tol_v: float,
+    iters: int,
+    warm: NDArray[np.float64] | None,
+) -> Field:
+    """The solve behind ``solve_field`` and ``Field.update`` (arguments already validated).
+
+    ``warm`` (padded W = -log V, inf where unknown) seeds the peeled solvers; other methods
+    ignore it.
+    """
+    t0 = time.perf_counter()
+    gi, gj = cell
+    labels, _ = ndimage.label(~grid.occupied)
     reachable = labels == labels[gj, gi]
-    goal_mask &= reachable
+    goal_mask = goal_mask & reachable
     unknown = reachable & ~goal_mask
     problem = S.Problem(unknown=np.pad(unknown, 1), goal=np.pad(goal_mask, 1), gi=gi + 1, gj=gj + 1)
     solver: Callable[[], S.Solution] = {
@@ -276,9 +346,14 @@ def solve_field(
         "sor": lambda: S.solve_sor(problem, tol_v, iters),
         "direct": lambda: S.solve_direct(problem),
         "multigrid": lambda: S.solve_multigrid(problem, tol_v, iters),
-        "multigrid-log": lambda: S.solve_peeled(problem, tol_v, iters),
+        "multigrid-log": lambda: (
+            S.solve_peeled(problem, tol_v, iters)
+            if warm is None
+            else F.solve_peeled_fast(problem, tol_v, iters, w0=warm)
+        ),
         "log-newton": lambda: S.solve_log_newton(problem, tol_v, iters),
         "log-gauss-seidel": lambda: S.solve_log_gauss_seidel(problem, tol_v, iters),
+        "multigrid-log-fast": lambda: F.solve_peeled_fast(problem, tol_v, iters, w0=warm),
     }[name]
     sol = solver()
     pot = _to_potential(sol, reachable)
@@ -288,7 +363,7 @@ def solve_field(
     goal_mask.setflags(write=False)
     return Field(
         grid=grid,
-        goal=(gx, gy),
+        goal=goal,
         goal_cell=(gi, gj),
         potential=pot,
         transform=TRANSFORMS[sol.variable],
@@ -298,6 +373,8 @@ def solve_field(
         converged=sol.converged,
         reachable=reachable,
         goal_mask=goal_mask,
+        tol=tol_v,
+        max_iter=iters,
     )
 
 

@@ -1,0 +1,196 @@
+"""Exact log-space solve with a warm start, and peeling that skips wasted work.
+
+The algorithm is the one of ``solvers.solve_peeled`` (the ``"multigrid-log"`` method): V by
+multigrid-preconditioned conjugate gradients to an absolute residual below ``tol``, then every
+region where V is below a floor solved again as its own Dirichlet problem scaled to 1, until every
+cell has a strictly lower 4-neighbour in W = -log V. What differs:
+
+- residual and restriction are fused (one pass less per V-cycle level);
+- the two "continue the V solve to tol / 100, tol / 1e4" rounds are skipped where they cannot
+  help: when the defective cells lie deeper than ``tol`` (an absolute tolerance cannot resolve
+  V < tol, so on dense lots they only cost time);
+- an optional warm start ``w0`` (an earlier W) seeds the V solve and the peeling (see refresh).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from planner import _kernels as K
+from planner.solvers import Problem, Solution
+
+
+class FastMultigrid:
+    """The V-cycle of ``solvers.Multigrid`` (need 3 of 4 children, piecewise-constant transfers,
+    2 + 2 red-black sweeps) with the residual fused into the restriction."""
+
+    def __init__(self, fixed: NDArray[np.bool_], coarse: int = 8, need: int = 3):
+        self.fixed = [np.ascontiguousarray(fixed)]
+        while min(self.fixed[-1].shape) - 2 > coarse:
+            ny, nx = (s - 2 for s in self.fixed[-1].shape)
+            fc = np.empty(((ny + 1) // 2 + 2, (nx + 1) // 2 + 2), dtype=bool)
+            K.coarsen_fixed(self.fixed[-1], fc, need)
+            self.fixed.append(fc)
+        self.x = [np.zeros(f.shape) for f in self.fixed]
+        self.b = [np.zeros(f.shape) for f in self.fixed]
+
+    def apply(self, rhs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+        """out = V-cycle(rhs) from zero (both used in place)."""
+        self.b[0] = rhs
+        self.x[0] = out
+        self._cycle(0)
+
+    def _cycle(self, lev: int) -> None:
+        x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
+        x[...] = 0.0
+        if lev == len(self.fixed) - 1:
+            for first in (0, 1):
+                for _ in range(4 * max(x.shape)):
+                    K.rb_sweep(x, b, fixed, first)
+            return
+        for _ in range(2):
+            K.rb_sweep(x, b, fixed, 0)
+        K.residual_restrict(x, b, fixed, self.fixed[lev + 1], self.b[lev + 1], 1.0)
+        self._cycle(lev + 1)
+        K.prolong_add(x, self.x[lev + 1], fixed)
+        for _ in range(2):
+            K.rb_sweep(x, b, fixed, 1)
+
+
+def mg_pcg_fast(
+    v: NDArray[np.float64], fixed: NDArray[np.bool_], tol: float, max_iter: int
+) -> tuple[int, float]:
+    """``solvers.mg_pcg`` with the fused V-cycle (in place on v; fixed cells keep their values);
+    stops when the largest residual |mean of neighbours - v| < tol."""
+    mg = FastMultigrid(fixed)
+    r = np.zeros_like(v)
+    K.residual(v, np.zeros_like(v), fixed, r)
+    res = float(np.abs(r).max())
+    if res < tol:
+        return 0, res
+    e = np.zeros_like(v)
+    z = np.zeros_like(v)
+    q = np.zeros_like(v)
+    mg.apply(r, z)
+    p = z.copy()
+    rz = K.dot(r, z)
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007
+        alpha = rz / K.apply_a_dot(p, fixed, q)
+        res = K.cg_update(e, r, p, q, alpha)
+        if res < tol:
+            break
+        mg.apply(r, z)
+        rz_new = K.dot(r, z)
+        K.cg_direction(p, z, rz_new / rz)
+        rz = rz_new
+    v += e
+    return it, float(res)
+
+
+def _w_of(v: NDArray[np.float64], problem: Problem) -> NDArray[np.float64]:
+    w = np.full(v.shape, np.inf)
+    pos = problem.goal | (problem.unknown & (v > 0.0))
+    w[pos] = -np.log(v[pos])
+    return w
+
+
+def solve_peeled_fast(
+    problem: Problem,
+    tol: float,
+    max_iter: int,
+    floor: float = 1e-8,
+    max_levels: int = 400,
+    w0: NDArray[np.float64] | None = None,
+) -> Solution:
+    """W = -log V, as ``solvers.solve_peeled``, with the savings listed in the module docstring.
+
+    ``w0`` (padded, like the solution) is a warm start: V starts at exp(-w0) on unknown cells.
+    """
+    shape = problem.unknown.shape
+    v = np.zeros(shape)
+    if w0 is not None:
+        ok = problem.unknown & np.isfinite(w0)
+        v[ok] = np.exp(-w0[ok])
+    v[problem.goal] = 1.0
+    its, res = mg_pcg_fast(v, problem.fixed, tol, max_iter)
+    total_its = its
+    converged = bool(res < tol)
+    w = _w_of(v, problem)
+    bad = K.descent_defects(w, problem.unknown)
+    for k in (1, 2):  # more V iterations help only where the defects lie above tol
+        if not bad.any() or float(v[bad].max()) < 1e3 * tol:
+            break
+        its, res = mg_pcg_fast(v, problem.fixed, tol * 1e-2**k, min(max_iter, 25))
+        total_its += its
+        w = _w_of(v, problem)
+        bad = K.descent_defects(w, problem.unknown)
+    if not bad.any():
+        return Solution(w, "W", total_its, bool(converged), float(res))
+    first = min(max(10.0 * float(v[bad].max()), floor), 1e-3)
+    good = problem.goal | (problem.unknown & (v >= first))
+    est = w.copy()
+    if w0 is not None:  # the warm start is a better estimate where the solve lost precision
+        deep0 = problem.unknown & ~good & np.isfinite(w0)
+        est[deep0] = w0[deep0]
+    w[~good] = np.inf
+    deep = problem.unknown & ~good
+    its, peeled_ok, res = peel(w, est, deep, tol, max_iter, floor, max_levels)
+    total_its += its
+    left = K.descent_defects(w, problem.unknown)
+    return Solution(w, "W", total_its, bool(converged and peeled_ok and not left.any()), res)
+
+
+def peel(
+    w: NDArray[np.float64],
+    est: NDArray[np.float64],
+    deep: NDArray[np.bool_],
+    tol: float,
+    max_iter: int,
+    floor: float,
+    max_levels: int,
+) -> tuple[int, bool, float]:
+    """Peeling rounds in place on ``w`` (inf on ``deep`` cells on entry, all finite on exit).
+
+    Each connected deep region is solved in its bounding box plus a ring as a Dirichlet problem
+    with boundary values scaled so that the largest is 1, warm-started from ``est``; its cells with
+    V >= ``floor`` are accepted, the rest go to the next round. Returns (iterations, converged,
+    last residual).
+    """
+    total_its = 0
+    converged = True
+    res = 0.0
+    rounds = 0
+    while deep.any() and rounds < max_levels:
+        rounds += 1
+        last = rounds == max_levels
+        labels, _ = ndimage.label(deep)
+        new_deep = np.zeros_like(deep)
+        for k, (sj, si) in enumerate(ndimage.find_objects(labels), start=1):
+            j0, j1, i0, i1 = sj.start - 1, sj.stop + 1, si.start - 1, si.stop + 1
+            sub_deep = labels[j0:j1, i0:i1] == k
+            sub_w = w[j0:j1, i0:i1]
+            fixed = ~sub_deep
+            pd = np.pad(sub_deep, 1)
+            near = pd[2:, 1:-1] | pd[:-2, 1:-1] | pd[1:-1, 2:] | pd[1:-1, :-2]
+            b = near & fixed & np.isfinite(sub_w)
+            if not b.any():
+                continue
+            w_ref = float(sub_w[b].min())
+            sv = np.zeros(sub_deep.shape)
+            sv[b] = np.exp(w_ref - sub_w[b])
+            sub_est = est[j0:j1, i0:i1]
+            warm = sub_deep & np.isfinite(sub_est)
+            sv[warm] = np.exp(np.minimum(w_ref - sub_est[warm], 0.0))
+            its, res = mg_pcg_fast(sv, fixed, tol, max_iter)
+            total_its += its
+            converged = converged and res < tol
+            ok = sub_deep & ((sv > 0.0) if last else (sv >= floor))
+            sub_w[ok] = w_ref - np.log(sv[ok])
+            positive = sub_deep & (sv > 0.0)
+            sub_est[positive] = w_ref - np.log(sv[positive])
+            new_deep[j0:j1, i0:i1] |= sub_deep & ~ok
+        deep = new_deep
+    return total_its, converged, res
