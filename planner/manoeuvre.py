@@ -21,9 +21,11 @@ from planner import hybrid_astar as H
 from planner.errors import NoPathError, PlannerError
 from planner.field import Field
 from planner.footprint import CarShape, FootprintChecker
-from planner.heuristic import field_cost_to_go
+from planner.grid import OccupancyGrid
+from planner.heuristic import _descent_lengths, field_cost_to_go
 
 _CHUNK = 512  # expansions between two looks at the clock
+_COMPILED = {"done": False}  # the kernels are compiled (or loaded from numba's cache)
 
 
 @dataclass(frozen=True)
@@ -230,6 +232,7 @@ def plan_manoeuvre(
     often on one field). Raises NoPathError (start or every goal in collision, expansions
     exhausted, time or expansion limit) and PlannerError for bad input.
     """
+    warm_up()
     t0 = time.perf_counter()
     cfg = config or SearchConfig()
     if not isinstance(checker, FootprintChecker):
@@ -338,6 +341,35 @@ class _State:
             goal_index=int(index[self.inc_i[1]]),
             cost=float(self.inc_f[0]),
         )
+
+
+def warm_up() -> None:
+    """Compile the search's kernels (or load them from numba's cache) once per process.
+
+    plan_manoeuvre calls it first, so that neither ``max_seconds`` nor ``Manoeuvre.seconds``
+    counts compilation (about 20 s without a cache, a fraction of a second with one).
+    """
+    if _COMPILED["done"]:
+        return
+    occ = np.zeros((40, 60), dtype=bool)
+    occ[[0, -1], :] = True
+    occ[:, [0, -1]] = True
+    grid = OccupancyGrid(occupied=occ, resolution=0.25)
+    car = CarShape()
+    checker = FootprintChecker(grid, car, 0.1)
+    checker.clearance(np.array([[4.0, 5.0, 0.0]]))
+    _COMPILED["done"] = True  # before the plan below, which comes back here
+    cfg = SearchConfig(max_seconds=None, window=3.0)
+    fc = np.ones(grid.shape)
+    pad = np.pad(np.zeros(grid.shape), 1)
+    _descent_lengths(pad, pad > 0, pad > 0, np.zeros(0, dtype=np.int64), 0.1)
+    state_goals = np.array([[9.0, 5.0, 0.5]])
+    lo, n = _window(np.array([4.0, 5.0, 0.0]), state_goals, checker, cfg)
+    P, Q = _parameters(car, cfg, lo, n, True)
+    state = _State(cfg, n, np.array([4.0, 5.0, 0.0]), state_goals, np.zeros(1), fc,
+                   np.array([0.0, 0.0, 0.25]), P, Q)  # fmt: skip
+    _run(state, checker, cfg, time.perf_counter())
+    state.result(np.zeros(1, dtype=np.int64), 0.0)
 
 
 def approach_start(path: ArrayLike, distance: float = 12.0) -> tuple[float, float, float]:
