@@ -24,6 +24,13 @@ from cosim.errors import SimulationError
 EGO_ID = "ego"
 EGO_TYPE = "ego_type"
 EGO_ROUTE = "ego_route"
+# TraCI variable ids (traci.constants) of what traffic() reads every step
+VAR_SPEED = 0x40
+VAR_POSITION = 0x42
+VAR_ANGLE = 0x43
+VAR_STOPSTATE = 0xB5
+SUBSCRIBED = (VAR_POSITION, VAR_ANGLE, VAR_SPEED, VAR_STOPSTATE)
+STOP_PARKING = 2  # bit of the stop state: parking (what vehicle.isStoppedParking tests)
 
 
 def sumo_binary(name: str) -> str:
@@ -135,6 +142,7 @@ class SumoAdapter:
         self.vehicle = vehicle or VehicleParams()
         self._api: Any = None
         self._ego_added = False
+        self._static: dict[str, tuple[float, float]] = {}  # id -> length, width [m]
 
     # -- lifecycle -------------------------------------------------------------------------
     def command(self) -> list[str]:
@@ -183,6 +191,7 @@ class SumoAdapter:
             ) from exc
         self._api = api
         self._ego_added = False
+        self._static = {}  # subscriptions end with the simulation
 
     def close(self) -> None:
         """Close SUMO (harmless when already closed)."""
@@ -235,7 +244,12 @@ class SumoAdapter:
 
     # -- reading -------------------------------------------------------------------------------
     def traffic(self, skip: set[str] | frozenset[str] = frozenset()) -> Traffic:
-        """Every vehicle but the ego (and ``skip``): body centres, headings in our convention."""
+        """Every vehicle but the ego (and ``skip``): body centres, headings in our convention.
+
+        Position, angle, speed and stop state come from libsumo subscriptions (one call for all
+        vehicles; each vehicle is subscribed when first seen), length and width are read once
+        per vehicle: the same values the single getters return, at a fraction of the calls.
+        """
         api = self.api.vehicle
         ids = tuple(v for v in api.getIDList() if v != EGO_ID and v not in skip)
         n = len(ids)
@@ -245,17 +259,28 @@ class SumoAdapter:
         lengths = np.empty(n)
         widths = np.empty(n)
         parked = np.zeros(n, dtype=bool)
+        results = api.getAllSubscriptionResults()
         for k, vid in enumerate(ids):
-            fx, fy = api.getPosition(vid)
-            psi = math.radians(90.0 - api.getAngle(vid))
-            length = api.getLength(vid)
+            r = results.get(vid)
+            if r is None:
+                r = self._subscribe(vid)
+            length, width = self._static[vid]
+            fx, fy = r[VAR_POSITION]
+            psi = math.radians(90.0 - r[VAR_ANGLE])
             centres[k] = fx - 0.5 * length * math.cos(psi), fy - 0.5 * length * math.sin(psi)
             headings[k] = psi
-            speeds[k] = api.getSpeed(vid)
+            speeds[k] = r[VAR_SPEED]
             lengths[k] = length
-            widths[k] = api.getWidth(vid)
-            parked[k] = api.isStoppedParking(vid)
+            widths[k] = width
+            parked[k] = (r[VAR_STOPSTATE] & STOP_PARKING) == STOP_PARKING
         return Traffic(ids, centres, headings, speeds, lengths, widths, parked)
+
+    def _subscribe(self, vid: str) -> dict[int, Any]:
+        """Subscribe ``vid`` to the per-step variables; its current values."""
+        api = self.api.vehicle
+        api.subscribe(vid, SUBSCRIBED)
+        self._static[vid] = (api.getLength(vid), api.getWidth(vid))
+        return api.getSubscriptionResults(vid)
 
     # -- the ego -------------------------------------------------------------------------------
     def add_ego(self, state: VehicleState, edge: str) -> None:
@@ -287,6 +312,14 @@ class SumoAdapter:
         return from_sumo_pose(fx, fy, api.getAngle(EGO_ID), self.vehicle)
 
     # -- other vehicles --------------------------------------------------------------------------
+    def remove(self, vid: str) -> None:
+        """Take a background car out of the simulation (its subscription first: SUMO's step
+        fails on a subscription to a vehicle that is gone)."""
+        api = self.api.vehicle
+        api.unsubscribe(vid)
+        api.remove(vid)
+        self._static.pop(vid, None)
+
     def hold(self, vid: str, hold: bool) -> None:
         """Make a background car stop for the ego (``hold``) or drive on by itself again."""
         api = self.api.vehicle

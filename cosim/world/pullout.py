@@ -94,7 +94,7 @@ class PullOut:
             if t < self.car.leave_time:
                 return
             type_id = api.getTypeID(self.parked_id)
-            api.remove(self.parked_id)
+            sim.remove(self.parked_id)
             route_id = f"route_{self.twin_id}"
             sim.api.route.add(route_id, list(self.car.route))
             api.add(self.twin_id, route_id, typeID=type_id, depart="now")

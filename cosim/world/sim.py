@@ -26,7 +26,7 @@ from control import Command, VehicleState, footprint, sonar_scan, step_vehicle
 from cosim.config import RunConfig
 from cosim.errors import SimulationError
 from cosim.world.adapter import SumoAdapter
-from cosim.world.geometry import points_in_polygon, polygon_distances, polygon_segments_distance
+from cosim.world.geometry import ego_checks, near_rects
 from cosim.world.observation import Context, Events, Observation
 from cosim.world.pullout import PullOut
 from cosim.world.traffic import VelocityEstimator, Yielding
@@ -208,6 +208,13 @@ class ParkingSim:
         obs = self._sense(no_path=give_up)
         return obs, self.events
 
+    @property
+    def _sonar_reach(self) -> float:
+        """[m] from the body centre beyond which no car can show on the sonar (0.5 m to spare):
+        the scan gets only the cars within it, the others would read max_range anyway."""
+        p = self.config.vehicle
+        return self.config.sonar.max_range + math.hypot(p.length, p.width) / 2 + 0.5
+
     def _sense(self, no_path: str | None) -> Observation:
         """Read SUMO and the ego's surroundings at the current step; set ``self.events``."""
         cfg, sim, params = self.config, self.adapter, self.config.vehicle
@@ -221,10 +228,10 @@ class ParkingSim:
 
         t_c = time.perf_counter()
         self._cars = cars = self._velocities(traffic)
-        clear = polygon_distances(ego_rect, cars.rects)
+        clear, boundary_clearance, outside = ego_checks(
+            ego_rect, cars.rects, self._boundary, self._boundary_segments
+        )
         clearance = float(clear.min()) if len(clear) else float("inf")
-        boundary_clearance = polygon_segments_distance(ego_rect, self._boundary_segments)
-        outside = ~points_in_polygon(ego_rect, self._boundary)
         hit = np.nonzero(clear <= 0.0)[0]
         self.timers["checks"] += time.perf_counter() - t_c
 
@@ -233,7 +240,8 @@ class ParkingSim:
             t_c = time.perf_counter()
             # cars and walls scanned apart: the supervisor's "too close" looks at cars only
             # (the lot boundary is mapped, and a parked ego's nose is 0.25 m from it)
-            car_ranges = sonar_scan(self.state, params, cars.rects, None, cfg.sonar, self._rng)
+            rects = cars.rects[near_rects(ego_rect.mean(axis=0), cars.rects, self._sonar_reach)]
+            car_ranges = sonar_scan(self.state, params, rects, None, cfg.sonar, self._rng)
             segs = self._boundary_segments
             wall_ranges = sonar_scan(self.state, params, None, segs, cfg.sonar, self._rng)
             self._ranges = (car_ranges, wall_ranges)
@@ -245,7 +253,7 @@ class ParkingSim:
         pos_err = float(np.linalg.norm(centre - self._goal_centre))
         head_err = abs(wrap(s.psi - self._goal_heading))
         collided = None
-        if len(hit) or outside.any():
+        if len(hit) or outside:
             collided = cars.ids[int(hit[0])] if len(hit) else "lot boundary"
         self.events = self._end_events(collided, pos_err, head_err, no_path)
         return Observation(

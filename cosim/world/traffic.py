@@ -11,7 +11,7 @@ import numpy as np
 
 from cosim.config import RunConfig
 from cosim.world.adapter import SumoAdapter, Traffic, rectangles
-from cosim.world.geometry import overlaps
+from cosim.world.geometry import overlaps_compiled
 from cosim.world.observation import OtherCars
 
 MOVING_SPEED = 0.05  # [m/s] a car faster than this (and not parked) counts as moving
@@ -24,16 +24,21 @@ class VelocityEstimator:
 
     def __init__(self, dt: float) -> None:
         self.dt = dt  # [s]
-        self._prev: dict[str, np.ndarray] = {}
+        self._prev_ids: tuple[str, ...] = ()
+        self._prev_centres = np.zeros((0, 2))
 
     def __call__(self, traffic: Traffic) -> OtherCars:
-        """The cars of ``traffic`` with velocities and the moving mask added."""
-        vel = np.zeros((len(traffic), 2))
-        for i, vid in enumerate(traffic.ids):
-            prev = self._prev.get(vid)
-            if prev is not None:
-                vel[i] = (traffic.centres[i] - prev) / self.dt
-        self._prev = {vid: traffic.centres[i] for i, vid in enumerate(traffic.ids)}
+        """The cars of ``traffic`` with velocities and the moving mask added (0 for a car not
+        seen in the step before)."""
+        if traffic.ids == self._prev_ids:  # the usual case: the same cars as one step ago
+            vel = (traffic.centres - self._prev_centres) / self.dt
+        else:
+            index = {vid: i for i, vid in enumerate(self._prev_ids)}
+            prev = np.array([index.get(vid, -1) for vid in traffic.ids], dtype=np.intp)
+            seen = prev >= 0
+            vel = np.zeros((len(traffic), 2))
+            vel[seen] = (traffic.centres[seen] - self._prev_centres[prev[seen]]) / self.dt
+        self._prev_ids, self._prev_centres = traffic.ids, traffic.centres
         moving = ~traffic.parked & (np.linalg.norm(vel, axis=1) > MOVING_SPEED)
         return OtherCars(
             ids=traffic.ids,
@@ -62,7 +67,7 @@ def blocked_cars(cars: OtherCars, ego_rect: np.ndarray, config: RunConfig) -> se
     h = cars.headings[moving]
     centres = cars.centres[moving] + shift[:, None] * np.stack([np.cos(h), np.sin(h)], 1)
     corridors = rectangles(centres, h, lengths, cars.widths[moving] + CORRIDOR_WIDEN)
-    blocked = overlaps(ego_rect, corridors)
+    blocked = overlaps_compiled(ego_rect, corridors)
     return {cars.ids[i] for i, b in zip(moving, blocked, strict=True) if b}
 
 
