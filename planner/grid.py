@@ -94,3 +94,16 @@ class OccupancyGrid:
         """True if (i, j) is inside the grid and not occupied."""
         ny, nx = self.shape
         return 0 <= i < nx and 0 <= j < ny and not bool(self.occupied[j, i])
+
+    def with_occupied(self, mask: ArrayLike) -> OccupancyGrid:
+        """This grid with the cells of ``mask`` (ny, nx, bool) occupied too, e.g. moving cars'
+        inflated footprints and sweeps added to the parked lot each control period (then
+        ``field.update(grid.with_occupied(cars))``)."""
+        extra = np.asarray(mask)
+        if extra.shape != self.occupied.shape:
+            raise GridError(
+                f"mask has shape {extra.shape}; it must match the grid's {self.occupied.shape}"
+            )
+        if extra.dtype != np.bool_:
+            raise GridError(f"mask must be boolean, got dtype {extra.dtype}")
+        return OccupancyGrid(self.occupied | extra, self.resolution, self.origin)

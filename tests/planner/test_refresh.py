@@ -111,3 +111,22 @@ def test_update_validation(random_grid):
     occ[8, 11] = True
     with pytest.raises(NoPathError, match="goal .* occupied"):
         field.update(OccupancyGrid(occupied=occ, resolution=0.5, origin=(-2.0, 1.0)))
+
+
+def test_with_occupied_adds_cells_and_update_routes_round_them(small_lot):
+    field = solve_field(small_lot.grid, small_lot.goal)
+    path = field.descend_cells(small_lot.start)
+    # a block on the planned route, 8 cells (4 m) square, half-way along it
+    ci, cj = path[len(path) // 2]
+    mask = np.zeros(small_lot.grid.shape, dtype=bool)
+    mask[cj - 4 : cj + 4, ci - 4 : ci + 4] = True
+    grid = small_lot.grid.with_occupied(mask)
+    assert grid.occupied[mask].all()
+    np.testing.assert_array_equal(grid.occupied & ~mask, small_lot.grid.occupied & ~mask)
+    new = field.update(grid)
+    cells = new.descend_cells(small_lot.start)
+    assert not mask[cells[:, 1], cells[:, 0]].any()  # the new route goes round the block
+    with pytest.raises(PlannerError, match="shape"):
+        small_lot.grid.with_occupied(np.zeros((3, 3), dtype=bool))
+    with pytest.raises(PlannerError, match="boolean"):
+        small_lot.grid.with_occupied(mask.astype(int))
