@@ -13,7 +13,8 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from types import FrameType
+from typing import Any, TypeVar
 
 import pandas as pd
 
@@ -41,8 +42,10 @@ COMPARE_METRICS: tuple[str, ...] = (
     "min_clearance_m",
 )
 
+P = TypeVar("P", bound=argparse.ArgumentParser)  # the parkcosim parser's class
 
-def _fmt(value: Any) -> str:
+
+def _fmt(value: object) -> str:
     if isinstance(value, bool) or value is None:
         return str(value)
     if isinstance(value, int):
@@ -112,7 +115,7 @@ def _compare(args: argparse.Namespace) -> int:
 def _sigterm_as_interrupt() -> Iterator[None]:
     """SIGTERM ends the batch like Ctrl-C (finished runs are kept; restart to continue)."""
 
-    def handler(signum: int, frame: Any) -> None:
+    def handler(signum: int, frame: FrameType | None) -> None:
         raise KeyboardInterrupt
 
     old = signal.signal(signal.SIGTERM, handler)
@@ -168,7 +171,7 @@ def _batch(args: argparse.Namespace) -> int:
     return 1 if report.failed else 0
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction[P]) -> None:
     """Add ``analyze``, ``compare`` and ``batch`` to the ``parkcosim`` subparsers."""
     p = subparsers.add_parser("analyze", help="switching and chattering metrics of run folders")
     p.add_argument("run_dirs", nargs="+", help="run folders, or batch folders (their runs/)")

@@ -10,7 +10,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import NoReturn
 
 import numpy as np
 
@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        result: Any = args.func(args)
+        result: int | None = args.func(args)  # every subcommand returns its exit code
     except USER_ERRORS as exc:
         print(f"parkcosim: error: {exc}", file=sys.stderr)
         return 2

@@ -174,30 +174,16 @@ def run_metrics(
         raise _fail(f"steer_rate_eps={steer_rate_eps!r} must be >= 0 [rad/s]")
     _check_steps(steps)
     t = steps["t"].to_numpy(dtype=float)
-    x = steps["x"].to_numpy(dtype=float)
-    y = steps["y"].to_numpy(dtype=float)
-    steer = steps["steer"].to_numpy(dtype=float)
-    accel = steps["accel"].to_numpy(dtype=float)
     mode = steps["mode"].astype(str).to_numpy(dtype=object)
-    conflict = steps["conflict"].to_numpy(dtype=bool)
     n = len(t)
-
     dt_k = np.diff(t)
     dt = float(np.median(dt_k)) if n > 1 else float(summary.get("dt", 0.0) or 0.0)
     duration = float(t[-1] - t[0] + dt)
     per_step = np.append(dt_k, dt)  # duration each step stands for [s]
-
+    outcome = str(summary.get("outcome", ""))
     fc = mode != "NN"  # the acting controller is FC (blend included)
     switch_at = np.zeros(n, dtype=bool)
     switch_at[1:] = fc[1:] != fc[:-1]
-    d_steer = np.abs(np.diff(steer))
-    d_accel = np.abs(np.diff(accel))
-    at_switch = switch_at[1:]
-    rate = np.diff(steer) / dt_k if n > 1 else np.zeros(0)
-    jerk = np.diff(accel) / dt_k if n > 1 else np.zeros(0)
-    reversals = _reversals(rate, steer_rate_eps)
-    outcome = str(summary.get("outcome", ""))
-    driven = float(np.hypot(np.diff(x), np.diff(y)).sum())
 
     out: dict[str, Any] = {
         "scenario": summary.get("scenario"),
@@ -208,36 +194,76 @@ def run_metrics(
         "collision": outcome == "collision",
         "steps": n,
         "duration_s": duration,
+    }
+    conflict = steps["conflict"].to_numpy(dtype=bool)
+    out.update(_switch_metrics(mode, fc, conflict, switch_at, duration))
+    out.update(_dwell_metrics(mode, per_step))
+    out.update(_smoothness_metrics(steps, dt_k, switch_at[1:], duration, steer_rate_eps))
+    out.update(_driving_metrics(steps, duration, outcome))
+    out.update({k: summary[k] for k in SUMMARY_KEYS if k in summary})
+    return out
+
+
+def _switch_metrics(
+    mode: np.ndarray, fc: np.ndarray, conflict: np.ndarray, switch_at: np.ndarray, duration: float
+) -> dict[str, Any]:
+    """NN/FC switches, mode changes, spurious switches, their rate and the FC fraction."""
+    return {
         "switches": int(switch_at.sum()),
         "mode_changes": int(np.count_nonzero(mode[1:] != mode[:-1])),
         "spurious_switches": _spurious(fc, conflict, switch_at),
         "switches_per_s": float(switch_at.sum()) / duration if duration > 0 else math.nan,
-        "fc_fraction": float(np.count_nonzero(fc)) / n,
+        "fc_fraction": float(np.count_nonzero(fc)) / len(mode),
     }
+
+
+def _dwell_metrics(mode: np.ndarray, per_step: np.ndarray) -> dict[str, float]:
+    """Mean and shortest dwell [s] in each mode (NaN for a mode never entered)."""
+    out: dict[str, float] = {}
     segments = _runs(mode)
     for m in MODES:
         lengths = [float(per_step[a : b + 1].sum()) for lab, a, b in segments if lab == m]
         out[f"dwell_mean_{m}_s"] = float(np.mean(lengths)) if lengths else math.nan
         out[f"dwell_min_{m}_s"] = float(np.min(lengths)) if lengths else math.nan
-    out.update(
-        {
-            "steer_tv_rad": float(d_steer.sum()),
-            "accel_tv_mps2": float(d_accel.sum()),
-            "steer_max_jump_rad": _max_or_nan(d_steer) if n > 1 else 0.0,
-            "accel_max_jump_mps2": _max_or_nan(d_accel) if n > 1 else 0.0,
-            "steer_switch_jump_rad": _max_or_nan(d_steer[at_switch]),
-            "accel_switch_jump_mps2": _max_or_nan(d_accel[at_switch]),
-            "jerk_rms_mps3": float(np.sqrt(np.mean(jerk**2))) if jerk.size else 0.0,
-            "steer_reversals": reversals,
-            "steer_reversals_per_s": reversals / duration if duration > 0 else math.nan,
-            "time_to_goal_s": duration if outcome == SUCCESS else math.nan,
-            "driven_length_m": driven,
-            "path_length_to_goal_m": driven if outcome == SUCCESS else math.nan,
-            "min_clearance_m": float(np.nanmin(steps["clearance"].to_numpy(dtype=float))),
-        }
-    )
-    out.update({k: summary[k] for k in SUMMARY_KEYS if k in summary})
     return out
+
+
+def _smoothness_metrics(
+    steps: pd.DataFrame, dt_k: np.ndarray, at_switch: np.ndarray, duration: float, eps: float
+) -> dict[str, Any]:
+    """Total variation, largest jumps (overall and at switches), jerk and steering reversals."""
+    steer = steps["steer"].to_numpy(dtype=float)
+    accel = steps["accel"].to_numpy(dtype=float)
+    n = len(steer)
+    d_steer = np.abs(np.diff(steer))
+    d_accel = np.abs(np.diff(accel))
+    rate = np.diff(steer) / dt_k if n > 1 else np.zeros(0)
+    jerk = np.diff(accel) / dt_k if n > 1 else np.zeros(0)
+    reversals = _reversals(rate, eps)
+    return {
+        "steer_tv_rad": float(d_steer.sum()),
+        "accel_tv_mps2": float(d_accel.sum()),
+        "steer_max_jump_rad": _max_or_nan(d_steer) if n > 1 else 0.0,
+        "accel_max_jump_mps2": _max_or_nan(d_accel) if n > 1 else 0.0,
+        "steer_switch_jump_rad": _max_or_nan(d_steer[at_switch]),
+        "accel_switch_jump_mps2": _max_or_nan(d_accel[at_switch]),
+        "jerk_rms_mps3": float(np.sqrt(np.mean(jerk**2))) if jerk.size else 0.0,
+        "steer_reversals": reversals,
+        "steer_reversals_per_s": reversals / duration if duration > 0 else math.nan,
+    }
+
+
+def _driving_metrics(steps: pd.DataFrame, duration: float, outcome: str) -> dict[str, float]:
+    """Time to the goal, the driven length and the smallest clearance."""
+    x = steps["x"].to_numpy(dtype=float)
+    y = steps["y"].to_numpy(dtype=float)
+    driven = float(np.hypot(np.diff(x), np.diff(y)).sum())
+    return {
+        "time_to_goal_s": duration if outcome == SUCCESS else math.nan,
+        "driven_length_m": driven,
+        "path_length_to_goal_m": driven if outcome == SUCCESS else math.nan,
+        "min_clearance_m": float(np.nanmin(steps["clearance"].to_numpy(dtype=float))),
+    }
 
 
 def read_run_files(run_dir: Path) -> tuple[pd.DataFrame, dict[str, Any]]:

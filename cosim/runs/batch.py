@@ -35,9 +35,12 @@ from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 from cosim.errors import CosimError
 from cosim.runs.analysis import METRIC_DOCS, run_dir_metrics, tidy_frame
@@ -446,19 +449,12 @@ def run_batch(
     ``run_fn`` replaces :func:`cosim.run_to_dir` (same signature; it must be importable by
     name in the worker processes). ``executor`` is ``"local"`` or ``"dask://HOST:PORT"``.
     """
-    if not isinstance(workers, int) or workers < 1:
-        raise BatchError(f"workers={workers!r} must be an integer >= 1")
-    if not isinstance(runs_per_process, int) or runs_per_process < 1:
-        raise BatchError(f"runs_per_process={runs_per_process!r} must be an integer >= 1")
-    address = None if executor == "local" else dask_address(executor)
     specs = list(specs)
-    ids = [s.run_id for s in specs]
-    if len(set(ids)) != len(ids):
-        raise BatchError("the same run appears twice in the batch; remove the duplicate")
+    address = _check_batch(specs, workers, runs_per_process, executor)
     out_dir = Path(out_dir).resolve()  # absolute: Dask workers may run elsewhere
-    runs_dir, failed_dir = out_dir / RUNS, out_dir / FAILED
+    runs_dir = out_dir / RUNS
     runs_dir.mkdir(parents=True, exist_ok=True)
-    failed_dir.mkdir(exist_ok=True)
+    (out_dir / FAILED).mkdir(exist_ok=True)
     _clean_stale_tmp(runs_dir)
 
     rows = _known_rows(out_dir, specs, retry_failed)
@@ -473,8 +469,6 @@ def run_batch(
     write_metrics(out_dir, rows)
     if not todo:
         return report
-
-    by_id = {s.run_id: s for s in specs}
     results = (
         _local_results(todo, runs_dir, run_fn, figures, workers, runs_per_process)
         if address is None
@@ -483,26 +477,9 @@ def run_batch(
     bar = _progress_bar(len(specs), done_before + failed_before, progress)
     t0 = time.perf_counter()
     try:
+        by_id = {s.run_id: s for s in specs}
         for rec in results:
-            spec = by_id[rec["run_id"]]
-            if rec["status"] == "failed":
-                _write_json_atomic(
-                    failed_dir / f"{spec.run_id}.json",
-                    {
-                        "ref": spec.ref,
-                        "policy": spec.policy,
-                        "seed": spec.seed,
-                        "error": rec["error"],
-                    },
-                )
-                rows[spec.run_id] = _failure_row(spec, rec["error"])
-                report.failed += 1
-                report.failures.append(f"{spec.run_id}: {rows[spec.run_id]['error']}")
-            else:
-                (failed_dir / f"{spec.run_id}.json").unlink(missing_ok=True)
-                rows[spec.run_id] = rec["row"]
-                report.finished += 1
-            write_metrics(out_dir, rows)
+            _take_result(by_id[rec["run_id"]], rec, out_dir, rows, report)
             if bar is not None:
                 bar.set_postfix(failed=report.failed, refresh=False)
                 bar.update(1)
@@ -515,7 +492,48 @@ def run_batch(
     return report
 
 
-def _progress_bar(total: int, initial: int, enabled: bool) -> Any:
+def _check_batch(
+    specs: list[RunSpec], workers: int, runs_per_process: int, executor: str
+) -> str | None:
+    """The Dask address (None: local); :class:`BatchError` for a bad worker count or executor,
+    or a run that appears twice."""
+    if not isinstance(workers, int) or workers < 1:
+        raise BatchError(f"workers={workers!r} must be an integer >= 1")
+    if not isinstance(runs_per_process, int) or runs_per_process < 1:
+        raise BatchError(f"runs_per_process={runs_per_process!r} must be an integer >= 1")
+    address = None if executor == "local" else dask_address(executor)
+    ids = [s.run_id for s in specs]
+    if len(set(ids)) != len(ids):
+        raise BatchError("the same run appears twice in the batch; remove the duplicate")
+    return address
+
+
+def _take_result(
+    spec: RunSpec,
+    rec: dict[str, Any],
+    out_dir: Path,
+    rows: dict[str, dict[str, Any]],
+    report: BatchReport,
+) -> None:
+    """Book one worker record: its metrics row (or failure file and row), then the metrics."""
+    failed_dir = out_dir / FAILED
+    if rec["status"] == "failed":
+        _write_json_atomic(
+            failed_dir / f"{spec.run_id}.json",
+            {"ref": spec.ref, "policy": spec.policy, "seed": spec.seed, "error": rec["error"]},
+        )
+        rows[spec.run_id] = _failure_row(spec, rec["error"])
+        report.failed += 1
+        report.failures.append(f"{spec.run_id}: {rows[spec.run_id]['error']}")
+    else:
+        (failed_dir / f"{spec.run_id}.json").unlink(missing_ok=True)
+        rows[spec.run_id] = rec["row"]
+        report.finished += 1
+    write_metrics(out_dir, rows)
+
+
+def _progress_bar(total: int, initial: int, enabled: bool) -> tqdm | None:
+    """A tqdm bar on stderr, or None when ``enabled`` is false."""
     if not enabled:
         return None
     from tqdm import tqdm

@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -15,6 +15,10 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
 if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
     from cosim.runs.frames import RunResult
     from planner import Field, OccupancyGrid
     from sumo_net import LotGeometry
@@ -22,7 +26,7 @@ if TYPE_CHECKING:
 MODE_COLOURS = {"NN": "tab:blue", "blend": "tab:purple", "FC": "tab:orange"}
 
 
-def _lot(ax: Any, geometry: LotGeometry, parked: np.ndarray, goal_bay: str | None = None) -> None:
+def _lot(ax: Axes, geometry: LotGeometry, parked: np.ndarray, goal_bay: str | None = None) -> None:
     """Draw the lot outline, drivable area, bays and parked cars."""
     ax.add_collection(
         PolyCollection(
@@ -58,7 +62,7 @@ def _lot(ax: Any, geometry: LotGeometry, parked: np.ndarray, goal_bay: str | Non
     ax.set_ylabel("y [m]")
 
 
-def _obstacles(ax: Any, grid: OccupancyGrid) -> None:
+def _obstacles(ax: Axes, grid: OccupancyGrid) -> None:
     """Occupied (inflated) cells of ``grid`` in dark grey over whatever is drawn below."""
     ax.imshow(
         np.where(grid.occupied, 1.0, np.nan),
@@ -94,20 +98,46 @@ def plan_figures(
     field_path: np.ndarray,
     start: tuple[float, float],
     goal: tuple[float, float],
-    goal_bay: str,
+    goal_bay: str | None,
 ) -> list[Path]:
     """The paper's Figs. 4 (sensed car park), 5 (potential field), 2 (vector field), 6 (path)."""
     out.mkdir(parents=True, exist_ok=True)
-    written = []
+    return [
+        _sensed_figure(out, geometry, parked, start, goal, goal_bay),
+        _potential_figure(out, grid, field, path, marks, field_path, goal),
+        _vector_figure(out, grid, field, goal),
+        _path_figure(out, geometry, parked, path, marks, field_path, start, goal, goal_bay),
+    ]
 
+
+def _sensed_figure(
+    out: Path,
+    geometry: LotGeometry,
+    parked: np.ndarray,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    goal_bay: str | None,
+) -> Path:
+    """Fig. 4: the sensed car park with start and goal."""
     fig, ax = plt.subplots(figsize=(10, 6.5))
     _lot(ax, geometry, parked, goal_bay)
     ax.plot(*start, "o", color="tab:red", ms=9, label="start S")
     ax.plot(*goal, "*", color="green", ms=14, label="goal G")
     ax.set_title("Sensed car park: bays, parked cars, start and goal (cf. paper Fig. 4)")
     ax.legend(loc="upper right")
-    written.append(_save(fig, out / "sensed_car_park.png"))
+    return _save(fig, out / "sensed_car_park.png")
 
+
+def _potential_figure(
+    out: Path,
+    grid: OccupancyGrid,
+    field: Field,
+    path: np.ndarray,
+    marks: np.ndarray,
+    field_path: np.ndarray,
+    goal: tuple[float, float],
+) -> Path:
+    """Figs. 1, 5: the potential (rank-normalised) with the path and its marks."""
     fig, ax = plt.subplots(figsize=(10, 6.5))
     shown = _display_potential(field.potential, grid.occupied)
     im = ax.imshow(
@@ -127,8 +157,11 @@ def plan_figures(
         f"{field.seconds:.2f} s) with path and marks (cf. Figs. 1, 5)"
     )
     ax.legend(loc="upper right")
-    written.append(_save(fig, out / "potential_field.png"))
+    return _save(fig, out / "potential_field.png")
 
+
+def _vector_figure(out: Path, grid: OccupancyGrid, field: Field, goal: tuple[float, float]) -> Path:
+    """Fig. 2: directions of the vector field F = -grad U."""
     fig, ax = plt.subplots(figsize=(10, 6.5))
     fx, fy = field.vector_field()
     ny, nx = fx.shape
@@ -155,8 +188,21 @@ def plan_figures(
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title("Vector field F = -grad U, directions (cf. Fig. 2); black: inflated obstacles")
-    written.append(_save(fig, out / "vector_field.png"))
+    return _save(fig, out / "vector_field.png")
 
+
+def _path_figure(
+    out: Path,
+    geometry: LotGeometry,
+    parked: np.ndarray,
+    path: np.ndarray,
+    marks: np.ndarray,
+    field_path: np.ndarray,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    goal_bay: str | None,
+) -> Path:
+    """Fig. 6: the computed path and its orientation marks in the lot."""
     fig, ax = plt.subplots(figsize=(10, 6.5))
     _lot(ax, geometry, parked, goal_bay)
     ax.plot(
@@ -182,16 +228,26 @@ def plan_figures(
     ax.plot(*goal, "*", color="green", ms=14, label="G")
     ax.set_title(f"Computed path from S to G, {len(marks)} orientation marks (cf. Fig. 6)")
     ax.legend(loc="upper right")
-    written.append(_save(fig, out / "path.png"))
-    return written
+    return _save(fig, out / "path.png")
 
 
-def run_figures(result: RunResult, out: Path, geometry: LotGeometry, goal_bay: str) -> list[Path]:
+def run_figures(
+    result: RunResult, out: Path, geometry: LotGeometry, goal_bay: str | None
+) -> list[Path]:
     """Simulated navigation (Figs. 7/11) and control type / turning angle / acceleration."""
     out.mkdir(parents=True, exist_ok=True)
+    return [
+        _navigation_figure(result, out, geometry, goal_bay),
+        _controls_figure(result, out),
+    ]
+
+
+def _navigation_figure(
+    result: RunResult, out: Path, geometry: LotGeometry, goal_bay: str | None
+) -> Path:
+    """Figs. 7, 11: the ego's track coloured by control type, the other cars' tracks."""
     steps = result.steps
     tracks = result.tracks
-    written = []
     first = tracks[(tracks["step"] == tracks["step"].min()) & tracks["parked"]]
     parked = _rects_from_tracks(first)
 
@@ -215,8 +271,12 @@ def run_figures(result: RunResult, out: Path, geometry: LotGeometry, goal_bay: s
         f"{s['switches']} switches, min clearance {s['min_clearance_m']:.2f} m (cf. Figs. 7, 11)"
     )
     ax.legend(loc="upper right", fontsize=8)
-    written.append(_save(fig, out / "navigation.png"))
+    return _save(fig, out / "navigation.png")
 
+
+def _controls_figure(result: RunResult, out: Path) -> Path:
+    """Figs. 8-10, 12-14: control type, turning angle and acceleration per sampling step."""
+    steps, s = result.steps, result.summary
     fig, axes = plt.subplots(3, 1, figsize=(11, 7.5), sharex=True)
     k = steps["step"].to_numpy()
     fc = steps["blend"].to_numpy()
@@ -247,8 +307,7 @@ def run_figures(result: RunResult, out: Path, geometry: LotGeometry, goal_bay: s
         f"{s['scenario']} ({s['policy']}): control type, turning angle, acceleration "
         "(cf. Figs. 8-10, 12-14)"
     )
-    written.append(_save(fig, out / "controls.png"))
-    return written
+    return _save(fig, out / "controls.png")
 
 
 def loss_curve(losses: list[float], out: Path, title: str = "NN tracker training") -> Path:
@@ -262,7 +321,7 @@ def loss_curve(losses: list[float], out: Path, title: str = "NN tracker training
     return _save(fig, out)
 
 
-def _rects_from_tracks(rows: Any) -> np.ndarray:
+def _rects_from_tracks(rows: pd.DataFrame) -> np.ndarray:
     from cosim.world.adapter import rectangles
 
     if len(rows) == 0:
@@ -272,7 +331,7 @@ def _rects_from_tracks(rows: Any) -> np.ndarray:
     return rectangles(centres, rows["psi"].to_numpy(), np.full(n, 4.5), np.full(n, 1.8))
 
 
-def _save(fig: Any, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

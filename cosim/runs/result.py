@@ -25,7 +25,8 @@ from cosim.runs.recorder import TRACK_COLUMNS
 from sumo_net import Scenario, build, load_scenario, resolve_scenario, scenario_to_toml
 
 
-def _json_default(value: Any) -> Any:
+def _json_default(value: object) -> object:
+    """JSON for numpy scalars and paths (``json.dumps(default=...)``)."""
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, Path):
