@@ -9,7 +9,7 @@ cell has a strictly lower 4-neighbour in W = -log V. What differs:
 - the two "continue the V solve to tol / 100, tol / 1e4" rounds are skipped where they cannot
   help: when the defective cells lie deeper than ``tol`` (an absolute tolerance cannot resolve
   V < tol, so on dense lots they only cost time);
-- an optional warm start ``w0`` (an earlier W) seeds the V solve and the peeling (see refresh).
+- an optional warm start ``w0`` (an earlier W, see ``Field.update``) seeds the V solve.
 """
 
 from __future__ import annotations
@@ -107,7 +107,9 @@ def solve_peeled_fast(
 ) -> Solution:
     """W = -log V, as ``solvers.solve_peeled``, with the savings listed in the module docstring.
 
-    ``w0`` (padded, like the solution) is a warm start: V starts at exp(-w0) on unknown cells.
+    ``w0`` (padded, like the solution) is a warm start: V starts at exp(-w0) on unknown cells;
+    after one car moved only the cells near it carry a large residual, so the V solve needs
+    fewer iterations (10 against 16 on e2's grid).
     """
     shape = problem.unknown.shape
     v = np.zeros(shape)
@@ -131,10 +133,10 @@ def solve_peeled_fast(
         return Solution(w, "W", total_its, bool(converged), float(res))
     first = min(max(10.0 * float(v[bad].max()), floor), 1e-3)
     good = problem.goal | (problem.unknown & (v >= first))
+    # the peeling rounds start from this solve's estimates, not from the warm start: seeding them
+    # with the old field (even shifted by the change of scale on each region's boundary) took
+    # more iterations, 12 to 16 against 8 to 10, on the dense lot after one car moved
     est = w.copy()
-    if w0 is not None:  # the warm start is a better estimate where the solve lost precision
-        deep0 = problem.unknown & ~good & np.isfinite(w0)
-        est[deep0] = w0[deep0]
     w[~good] = np.inf
     deep = problem.unknown & ~good
     its, peeled_ok, res = peel(w, est, deep, tol, max_iter, floor, max_levels)

@@ -274,6 +274,15 @@ def solve_field(
     - ``"log-newton"``: Newton's method on the log-space equations with sparse LU steps, from
       log(4) * BFS distance; exact -log V on mazes where V < 1e-308.
     - ``"log-gauss-seidel"``: red-black Gauss-Seidel in log space (a slow monotone reference).
+    - ``"multigrid-log-fast"``: ``"multigrid-log"`` with the residual fused into the restriction
+      and without the extra V iterations that cannot resolve defects deeper than tol (on dense
+      lots they only cost time); same tolerance, same verification (``planner.fastsolve``).
+
+    Precision of the peeled methods: V is within about tol of the exact discrete solution
+    everywhere, W = -log V to about 1e-5 where V > 1e-8 and in every peeled region; where V is
+    below ~1e-8 and descent needed no peeling, W is only as good as an absolute V error of tol
+    allows (up to 0.9 off at V ~ 1e-20 on the 35 % car park at 0.1 m), but strictly descending.
+    ``Field.update`` refreshes a field after obstacles moved, to the same tolerance.
 
     ``tol``: the method's stopping tolerance (None: its default); ``max_iter``: iteration cap (the
     field comes back with ``converged=False`` if it is hit); ``goal_radius`` [m] makes every cell
