@@ -221,8 +221,8 @@ def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[di
 
 
 def _e2_grids(shifts: list[float]) -> tuple[OccupancyGrid, tuple[float, float], list]:
-    """e2's grid at 0.1 m as cosim.loop.make_plan builds it (no SUMO run) and the grids with
-    the leaving car moved back out of its bay by each shift [m]."""
+    """e2's grid at 0.1 m as cosim.loop.make_plan builds it (no SUMO run; without the goal bay's
+    back wall) and the grids with the leaving car moved back out of its bay by each shift [m]."""
     import sumo_net
 
     sc = sumo_net.builtin_scenario("e2")
@@ -316,6 +316,49 @@ def run_refresh(repeat: int, seed: int, dense_size: str) -> list[dict]:
     return rows
 
 
+def run_refresh_sequence(periods: int = 15, step: float = 0.1) -> list[dict]:
+    """e2's leaving car backs out ``step`` [m] per control period; each period the field is
+    refreshed from the previous period's refreshed field (as a driver would) and, side by side,
+    solved afresh. Prints the mean and largest times and the largest disagreement."""
+    grid, goal, moved = _e2_grids([step * (k + 1) for k in range(periods)])
+    print(f"\n## refresh each period on e2: the leaving car backs out {step:g} m per period")
+    print(
+        "| method | periods | fresh mean / max [ms] | update mean / max [ms] | fresh / update "
+        "| max abs dV | descent success (worst period) |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    rows = []
+    for m in (TODAY, FAST):
+        field = solve_field(grid, goal, method=m)
+        t_f, t_u, dv, share = [], [], 0.0, 1.0
+        for _, g in moved:
+            t0 = time.perf_counter()
+            fresh = solve_field(g, goal, method=m)
+            t_f.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            field = field.update(g)
+            t_u.append(time.perf_counter() - t0)
+            dv = max(dv, float(np.abs(field.v() - fresh.v()).max()))
+            share = min(share, float(descent_success(field)[field.reachable].mean()))
+        mf, mu = float(np.mean(t_f)), float(np.mean(t_u))
+        print(
+            f"| {m} | {periods} | {mf * 1e3:.1f} / {max(t_f) * 1e3:.1f} | {mu * 1e3:.1f} / "
+            f"{max(t_u) * 1e3:.1f} | {mf / mu:.2f}x | {dv:.1e} | {share:.4%} |"
+        )
+        rows.append(
+            {
+                "table": "refresh-sequence",
+                "method": m,
+                "fresh_mean_s": mf,
+                "update_mean_s": mu,
+                "dv": dv,
+                "descent": share,
+            }
+        )
+    sys.stdout.flush()
+    return rows
+
+
 def run_window(seed: int) -> list[dict]:
     """solve_window against a full solve on a 12 x 60 bay lot at 0.1 m, 70 % of bays taken."""
     import sumo_net
@@ -387,6 +430,7 @@ def main(argv: list[str] | None = None) -> int:
             rows += run_dense(args.dense_size, gs, args.repeat, args.seed)
         if args.refresh:
             rows += run_refresh(args.repeat, args.seed, args.dense_size)
+            rows += run_refresh_sequence()
         if args.window:
             rows += run_window(args.seed)
         if args.json:

@@ -130,3 +130,19 @@ def test_with_occupied_adds_cells_and_update_routes_round_them(small_lot):
         small_lot.grid.with_occupied(np.zeros((3, 3), dtype=bool))
     with pytest.raises(PlannerError, match="boolean"):
         small_lot.grid.with_occupied(mask.astype(int))
+
+
+def test_chained_updates_stay_exact(small_lot):
+    """A driver refreshes from the previous refreshed field each period; no error builds up."""
+    grid = small_lot.grid
+    field = solve_field(grid, small_lot.goal)
+    path = field.descend_cells(small_lot.start)
+    ci, cj = path[len(path) // 3]
+    for k in range(6):  # a 3 x 3-cell block creeps 1 cell (0.5 m) per period across the route
+        mask = np.zeros(grid.shape, dtype=bool)
+        mask[cj - 1 : cj + 2, ci - 4 + k : ci - 1 + k] = True
+        moved = grid.with_occupied(mask)
+        field = field.update(moved)
+        fresh = solve_field(moved, small_lot.goal)
+        assert np.abs(field.v() - fresh.v()).max() < V_ATOL
+        assert descent_success(field)[field.reachable].all()
