@@ -296,7 +296,7 @@ class _State:
         self.hf = np.zeros(cap)
         self.hi = np.zeros(cap, dtype=np.int64)
         size = int(n[0] * n[1] * cfg.heading_bins)
-        self.best = np.full(size, -1, dtype=np.int64)
+        self.best = np.full(size, -1, dtype=np.int32)  # node per lattice bin
         self.closed = np.zeros(size, dtype=np.bool_)
         self.goals, self.goff, self.fc, self.fgeo, self.P, self.Q = goals, goff, fc, fgeo, P, Q
         self.C = np.zeros(H.N_C, dtype=np.int64)
