@@ -377,12 +377,13 @@ def run_window(seed: int) -> list[dict]:
     print(f"\n## window on a 12 x 60 bay lot, {grid.shape[1]}x{grid.shape[0]} cells at 0.1 m")
     print(
         "| solve | time [s] | full / window | window cells | max abs dW on route | "
-        "max abs dW in window | max rel dW | median abs dW | path apart [m] |"
+        "max abs dW in window | max (W_full - W_win) / bound | max (W_win - W_full) / bound "
+        "| boundary cells held at 0 | path apart [m] |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     full, t_full = best_of(lambda: solve_field(grid, goal), 1)
     n_full = int(full.reachable.sum())
-    print(f"| full ({full.method}) | {t_full:.2f} | 1x | {n_full} | 0 | 0 | 0 | 0 | 0 |")
+    print(f"| full ({full.method}) | {t_full:.2f} | 1x | {n_full} | 0 | 0 | 0 | 0 | 0 | 0 |")
     rows = [{"table": "window", "solve": "full", "seconds": t_full}]
     for band, factor in ((6.0, 4), (8.0, 4), (8.0, 2)):
         win, t = best_of(
@@ -392,7 +393,8 @@ def run_window(seed: int) -> list[dict]:
         print(
             f"| band {band:g} m, coarse x{factor} | {t:.2f} | {t_full / t:.1f}x | "
             f"{int(win.field.reachable.sum())} | {e['route_max_dw']:.1e} | {e['max_dw']:.2f} | "
-            f"{e['max_rel_dw']:.3f} | {e['median_dw']:.1e} | {e['path_m']:.2f} |"
+            f"{e['under_dw']:.2f} / {e['ring_under']:.2f} | {e['over_dw']:.2f} / "
+            f"{e['ring_over']:.2f} | {e['ring_blocked']:.1%} | {e['path_m']:.2f} |"
         )
         rows.append({"table": "window", "band": band, "factor": factor, "seconds": t, **e})
     return rows

@@ -15,9 +15,20 @@ a run, yet descent from the car only ever visits cells along its route. ``solve_
    may fall as deep as it likes.
 
 Error: the window's W differs from the full fine solve because its boundary values come from a
-coarser raster, not because of the solve. By the maximum principle the relative error of V inside
-the window is at most that on its boundary, and it fades towards the goal (which is exact).
-``window_error`` measures it against a full solve; ``bench/planner.py --window`` prints it.
+coarser raster (and where a boundary cell has no coarse value it is held at V = 0), not because of
+the solve. In the window, (V_window - V_full) / V_full is the average of the same ratio on the
+boundary over where the random walk conditioned to reach the goal leaves the window (Doob's
+h-transform; the goal's ratio is 0), so it lies between the boundary's extremes:
+
+    max (W_full - W_window) <= max over the boundary of (W_full - W_coarse)^+, always;
+    max (W_window - W_full) <= max over the boundary of (W_coarse - W_full)^+, if no boundary
+    cell is held at 0 (else V_window may be smaller, never larger),
+
+up to the solver's tolerance. ``window_error`` measures both sides and the bounds against a full
+solve; ``bench/planner.py --window`` prints them. Measured on a 12 x 60 bay lot at 0.1 m (70 %
+taken, 1900 x 990 cells): band 8 m, coarse x4: 5.3 x faster than the full solve, W off by at
+most 0.36 on the route and 3.2 in the window (at its edge), the two descent paths at most
+0.22 m apart.
 """
 
 from __future__ import annotations
@@ -164,6 +175,13 @@ def solve_window(
     its, ok, res = F.peel(w, est, deep, tol_v, 200, FLOOR, 400)
     w = w[1:-1, 1:-1]
     reachable = _descending_cells(w, (window | goal_mask) & np.isfinite(w), goal_mask)
+    si, sj = grid.world_to_cell(*start)
+    if not reachable[sj, si]:
+        raise NoPathError(
+            f"descent from start {tuple(start)} leaves the window of band {band} m (its boundary "
+            "values pull it out, or the start is blocked); widen band, lower factor or use "
+            "free_share=1.0"
+        )
     top = float(w[reachable].max()) + 1.0
     pot = np.where(reachable, w, top)
     t2 = time.perf_counter()
@@ -230,8 +248,13 @@ def window_error(win: WindowField, full: Field) -> dict[str, float]:
 
     Returns max |W_window - W_full| over the window ("max_dw"), the same relative to W_full
     ("max_rel_dw"), the median, the largest such error on the cells the window's descent from
-    the route's start visits ("route_max_dw"), and how far [m] the window's descent path strays
-    from the full field's (largest distance of a point of one to the other path, "path_m").
+    the route's start visits ("route_max_dw"), how far [m] the window's descent path strays
+    from the full field's (largest distance of a point of one to the other path, "path_m"),
+    and the two sides of the error with their bounds on the boundary ring: "over_dw" = max
+    (W_window - W_full) <= "ring_over" = max (W_coarse - W_full) over ring cells with a coarse
+    value, when "ring_blocked" (the share of ring cells without one, held at V = 0) is 0; and
+    "under_dw" = max (W_full - W_window) <= "ring_under" = max (W_full - W_coarse) always
+    (module docstring).
     """
     m = win.field.reachable & full.reachable
     dw = np.abs(win.field.potential - full.potential)[m]
@@ -241,12 +264,26 @@ def window_error(win: WindowField, full: Field) -> dict[str, float]:
     a = win.field.descend(tuple(win.route[0]), smooth=False)
     b = full.descend(tuple(win.route[0]), smooth=False)
     gap = max(_farthest(a, b), _farthest(b, a))
+    grid = win.field.grid
+    goal_mask = np.zeros(grid.shape, dtype=bool)
+    goal_mask[win.field.goal_cell[1], win.field.goal_cell[0]] = True
+    w, _ = _boundary_values(grid, win.coarse, win.window, goal_mask)
+    ring = ndimage.binary_dilation(win.window) & ~win.window & full.reachable
+    wr = w[1:-1, 1:-1][ring]
+    fin = np.isfinite(wr)
+    diff = (wr - full.potential[ring])[fin]
+    signed = (win.field.potential - full.potential)[m]
     return {
         "max_dw": float(dw.max()),
         "median_dw": float(np.median(dw)),
         "max_rel_dw": float(rel.max()),
         "route_max_dw": float(on.max()),
         "path_m": gap,
+        "over_dw": float(max(0.0, signed.max())),
+        "under_dw": float(max(0.0, -signed.min())),
+        "ring_over": float(max(0.0, diff.max())) if diff.size else 0.0,
+        "ring_under": float(max(0.0, -diff.min())) if diff.size else 0.0,
+        "ring_blocked": float(1.0 - fin.mean()) if ring.any() else 0.0,
     }
 
 
