@@ -23,6 +23,7 @@ from planner.field import Field
 from planner.footprint import CarShape, FootprintChecker
 from planner.grid import OccupancyGrid
 from planner.heuristic import _descent_lengths, field_cost_to_go
+from planner.shortcut import shortcut
 
 _CHUNK = 512  # expansions between two looks at the clock
 _COMPILED = {"done": False}  # the kernels are compiled (or loaded from numba's cache)
@@ -44,7 +45,9 @@ class SearchConfig:
     after a first solution goes on for up to ``extra_expansions`` looking for a cheaper one. It
     stays within ``window`` of the box round start and goals. A Reeds-Shepp expansion is tried
     every expansion within twice ``analytic_distance`` of a goal, less often further away; it
-    tries the shortest word, and the ``rs_tries`` shortest within ``analytic_distance``.
+    tries the shortest word, and the ``rs_tries`` shortest within ``analytic_distance``. With
+    ``shortcut`` the found path is straightened by Reeds-Shepp pieces (planner.shortcut) where
+    they are free and no dearer.
     """
 
     margin: float = 0.1  # [m] (0.2 does not fit 45- and 60-degree bays: 0.13-0.17 m gaps)
@@ -66,6 +69,7 @@ class SearchConfig:
     window: float = 12.0  # [m]
     rs_tries: int = 3
     analytic_distance: float = 3.0  # [m]
+    shortcut: bool = True
 
     def __post_init__(self) -> None:
         positive: tuple[str, ...] = ("pos_tol", "heading_tol", "step", "cell", "sample_step")
@@ -257,7 +261,7 @@ def plan_manoeuvre(
     P, Q = _parameters(car, cfg, lo, n, field is not None)
     state = _State(cfg, n, s, use, goff, fc, fgeo, P, Q)
     _run(state, checker, cfg, t0)
-    return state.result(index, time.perf_counter() - t0)
+    return state.result(index, checker, t0)
 
 
 def _run(state: _State, checker: FootprintChecker, cfg: SearchConfig, t0: float) -> None:
@@ -299,6 +303,7 @@ class _State:
         self.best = np.full(size, -1, dtype=np.int32)  # node per lattice bin
         self.closed = np.zeros(size, dtype=np.bool_)
         self.goals, self.goff, self.fc, self.fgeo, self.P, self.Q = goals, goff, fc, fgeo, P, Q
+        self.shortcut = cfg.shortcut
         self.C = np.zeros(H.N_C, dtype=np.int64)
         self.inc_f = np.zeros(6)
         self.inc_f[0] = np.inf
@@ -326,9 +331,16 @@ class _State:
             self.fc, self.fgeo, self.P, self.Q, self.C, self.inc_f, self.inc_i,
         )  # fmt: skip
 
-    def result(self, index: NDArray[np.int64], seconds: float) -> Manoeuvre:
-        """The best solution traced back into a Manoeuvre (``index``: goal numbers as given)."""
+    def result(self, index: NDArray[np.int64], checker: FootprintChecker, t0: float) -> Manoeuvre:
+        """The best solution traced back (and shortcut) into a Manoeuvre; ``index``: goal numbers
+        as given, ``t0`` the planning start (perf_counter)."""
         poses, gear = H.trace(self.nf, self.ni, self.inc_f, self.inc_i, self.goals, self.P, self.Q)
+        cost = float(self.inc_f[0])
+        if self.shortcut:
+            stride = max(1, round(self.P[H.P_STEP] / self.P[H.P_SAMPLE]))
+            poses, gear, cost = shortcut(
+                poses, gear, checker.occ, checker.edt, checker.geo, self.P, stride
+            )
         cusps = np.flatnonzero(gear[2:] != gear[1:-1]) + 1 if len(gear) > 2 else np.zeros(0, int)
         length = float(np.hypot(*np.diff(poses[:, :2], axis=0).T).sum()) if len(poses) > 1 else 0.0
         return Manoeuvre(
@@ -336,10 +348,10 @@ class _State:
             gear=gear,
             cusps=cusps.astype(np.int64),
             length=length,
-            seconds=seconds,
+            seconds=time.perf_counter() - t0,
             expansions=int(self.C[H.C_EXP]),
             goal_index=int(index[self.inc_i[1]]),
-            cost=float(self.inc_f[0]),
+            cost=float(cost),
         )
 
 
@@ -369,7 +381,7 @@ def warm_up() -> None:
     state = _State(cfg, n, np.array([4.0, 5.0, 0.0]), state_goals, np.zeros(1), fc,
                    np.array([0.0, 0.0, 0.25]), P, Q)  # fmt: skip
     _run(state, checker, cfg, time.perf_counter())
-    state.result(np.zeros(1, dtype=np.int64), 0.0)
+    state.result(np.zeros(1, dtype=np.int64), checker, time.perf_counter())
 
 
 def approach_start(path: ArrayLike, distance: float = 12.0) -> tuple[float, float, float]:
