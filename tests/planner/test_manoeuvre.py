@@ -171,6 +171,18 @@ def test_angled_bay_both_neighbours_parked(direction: int) -> None:
         assert len(m.cusps) >= 1
 
 
+def test_shortcut_is_no_dearer(tight) -> None:
+    """Reeds-Shepp shortcuts never raise the cost, keep the goal, and stay collision-free."""
+    geo, rects, checker, goals = tight
+    raw = plan_manoeuvre(_start(geo), goals[0], checker, CAR, SearchConfig(shortcut=False))
+    smooth = plan_manoeuvre(_start(geo), goals[0], checker, CAR, SearchConfig(shortcut=True))
+    assert smooth.cost <= raw.cost + 1e-9
+    assert smooth.length <= raw.length + 0.5
+    np.testing.assert_allclose(smooth.poses[-1], raw.poses[-1], atol=1e-9)
+    _assert_collision_free(smooth, geo, rects)
+    _assert_collision_free(raw, geo, rects)
+
+
 def test_segments_split_at_cusps(tight) -> None:
     """segments(): single-gear pieces that share their cusp poses and cover the whole path."""
     geo, _rects, checker, goals = tight
