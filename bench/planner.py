@@ -23,7 +23,10 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy import ndimage
@@ -31,11 +34,44 @@ from scipy import ndimage
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from planner import METHODS, Field, OccupancyGrid, descent_success, solve_field  # noqa: E402
+from planner import _kernels as K  # noqa: E402
+from planner import solvers as S  # noqa: E402
 from planner.synthetic import INFLATION, car_park, maze  # noqa: E402
 from planner.window import solve_window, window_error  # noqa: E402
 
 FAST = "multigrid-log-fast"  # the candidate for the new default
 TODAY = "multigrid-log"  # today's default
+BEFORE = "multigrid-log @0343bf1"  # today's default as it was before issue 11 (same values)
+
+
+def _cycle_per_call(self, lev: int) -> None:
+    """solvers.Multigrid._cycle as of commit 0343bf1: one compiled call per sweep."""
+    x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
+    x[...] = 0.0
+    if lev == len(self.fixed) - 1:
+        for first in (0, 1):
+            for _ in range(4 * max(x.shape)):
+                K.rb_sweep(x, b, fixed, first)
+        return
+    for _ in range(self.pre):
+        K.rb_sweep(x, b, fixed, 0)
+    K.residual(x, b, fixed, self.r[lev])
+    K.restrict_sum(self.r[lev], self.fixed[lev + 1], self.b[lev + 1], self.scale)
+    self._cycle(lev + 1)
+    K.prolong_add(x, self.x[lev + 1], fixed)
+    for _ in range(self.post):
+        K.rb_sweep(x, b, fixed, 1)
+
+
+def solve_before(grid, goal) -> Field:
+    """Today's default with the V-cycle of 0343bf1 (bitwise the same field, slower)."""
+    now = S.Multigrid._cycle
+    S.Multigrid._cycle = _cycle_per_call  # type: ignore[method-assign]
+    try:
+        return solve_field(grid, goal, method=TODAY)
+    finally:
+        S.Multigrid._cycle = now  # type: ignore[method-assign]
+
 
 HEADER = (
     "| method | time [s] | GS time / time | iterations | descent success | max-abs err vs direct |"
@@ -153,7 +189,7 @@ def run_maze(repeat: int, seed: int) -> list[dict]:
     return rows
 
 
-def best_of(fn, repeat: int) -> tuple[Field, float]:
+def best_of(fn: Callable[[], Any], repeat: int) -> tuple[Any, float]:
     """(result, best wall time [s]) of ``repeat`` calls of ``fn``."""
     return side_by_side({"": fn}, repeat)[""]
 
@@ -174,23 +210,27 @@ def side_by_side(fns: dict, repeat: int) -> dict:
 def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[dict]:
     """Dense lots: the fast method, the paper's Gauss-Seidel and today's default side by side."""
     rows = []
-    print(f"\n## dense lots {size} ({RESOLUTIONS[size]} m): {FAST} against GS and {TODAY}")
     print(
-        "| bays taken | method | time [s] | GS time / time | today's / time | iterations "
-        "| descent success | max abs dV vs today's |"
+        f"\n## dense lots {size} ({RESOLUTIONS[size]} m): {FAST} against GS and {TODAY} "
+        f"(now, and as at 0343bf1: the same field bit for bit)"
+    )
+    print(
+        "| bays taken | method | time [s] | GS time / time | 0343bf1 default / time "
+        "| iterations | descent success | max abs dV vs the default |"
     )
     print("|---|---|---|---|---|---|---|---|")
     for occ in (0.7, 0.9):
         lot = car_park(RESOLUTIONS[size], np.random.default_rng(seed), occupancy=occ)
         g, go = lot.grid, lot.goal
-        res: dict[str, tuple[Field, float]] = side_by_side(
-            {m: (lambda m=m, g=g, go=go: solve_field(g, go, method=m)) for m in (TODAY, FAST)},
-            repeat,
-        )
+        fns: dict[str, Callable[[], Field]] = {
+            m: partial(solve_field, g, go, method=m) for m in (TODAY, FAST)
+        }
+        fns[BEFORE] = partial(solve_before, g, go)
+        res: dict[str, tuple[Field, float]] = side_by_side(fns, repeat)
         gs_t, gs_note = None, ""
         if gs_size is not None:
             gl = car_park(RESOLUTIONS[gs_size], np.random.default_rng(seed), occupancy=occ)
-            gs, gs_t = best_of(lambda gl=gl: solve_field(gl.grid, gl.goal, "gauss-seidel", 1e-6), 1)
+            gs, gs_t = best_of(partial(solve_field, gl.grid, gl.goal, "gauss-seidel", 1e-6), 1)
             gs_note = "" if gs_size == size else f" (GS on {gs_size})"
             if gs_size == size:
                 res["gauss-seidel"] = (gs, gs_t)
@@ -198,7 +238,7 @@ def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[di
         for m, (f, t) in res.items():
             share = float(descent_success(f)[f.reachable].mean())
             gs_r = f"{gs_t / t:.3g}x{gs_note}" if gs_t else "not run"
-            today = f"{res[TODAY][1] / t:.2f}x"
+            today = f"{res[BEFORE][1] / t:.2f}x"
             err = float(np.abs(f.v() - ref).max())
             print(
                 f"| {occ:.0%} | {m} | {t:.3f} | {gs_r} | {today} | {f.iterations} | {share:.4%} "
@@ -211,7 +251,7 @@ def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[di
                     "method": m,
                     "seconds": t,
                     "gs_seconds": gs_t,
-                    "today_ratio": res[TODAY][1] / t,
+                    "before_ratio": res[BEFORE][1] / t,
                     "descent_success": share,
                     "dv_vs_today": err,
                 }
@@ -226,6 +266,8 @@ def _e2_grids(shifts: list[float]) -> tuple[OccupancyGrid, tuple[float, float], 
     import sumo_net
 
     sc = sumo_net.builtin_scenario("e2")
+    if sc.lot is None or sc.goal_bay is None:
+        raise SystemExit("the e2 scenario has no lot or goal bay; the refresh table needs both")
     geo = sumo_net.analytic_geometry(sc.lot)
     bays = list(sc.occupied) + [c.bay for c in sc.leaving]
     rects = sumo_net.parked_footprints(geo, bays)
@@ -241,7 +283,8 @@ def _e2_grids(shifts: list[float]) -> tuple[OccupancyGrid, tuple[float, float], 
         r = rects.copy()
         r[k] = r[k] - d * u[None, :]
         moved.append((d, grid_of(r)))
-    return grid_of(rects), tuple(float(v) for v in geo.bay(sc.goal_bay).centre), moved
+    centre = geo.bay(sc.goal_bay).centre
+    return grid_of(rects), (float(centre[0]), float(centre[1])), moved
 
 
 def _moved_car_grids(lot, shifts: list[float]) -> list:
@@ -284,8 +327,8 @@ def run_refresh(repeat: int, seed: int, dense_size: str) -> list[dict]:
             for d, g in grids:
                 both = side_by_side(
                     {
-                        "fresh": lambda g=g, gl=gl, m=m: solve_field(g, gl, method=m),
-                        "update": lambda g=g, old=old: old.update(g),
+                        "fresh": partial(solve_field, g, gl, method=m),
+                        "update": partial(old.update, g),
                     },
                     repeat,
                 )
@@ -370,7 +413,8 @@ def run_window(seed: int) -> list[dict]:
     taken = [b for b in ids if b != goal_bay and rng.random() < 0.7]
     rects = sumo_net.parked_footprints(geo, taken)
     grid = sumo_net.occupancy_grid(geo, 0.1, obstacles=rects, inflation=0.9 + 0.15)
-    goal = tuple(float(v) for v in geo.bay(goal_bay).centre)
+    centre = geo.bay(goal_bay).centre
+    goal = (float(centre[0]), float(centre[1]))
     free = np.argwhere(~grid.occupied)
     j, i = free[np.argmin(free[:, 1] * 100_000 + free[:, 0])]  # the entrance corner
     start = grid.cell_to_world(int(i) + 15, int(j) + 15)
@@ -386,9 +430,7 @@ def run_window(seed: int) -> list[dict]:
     print(f"| full ({full.method}) | {t_full:.2f} | 1x | {n_full} | 0 | 0 | 0 | 0 | 0 | 0 |")
     rows = [{"table": "window", "solve": "full", "seconds": t_full}]
     for band, factor in ((6.0, 4), (8.0, 4), (8.0, 2)):
-        win, t = best_of(
-            lambda b=band, f=factor: solve_window(grid, goal, start, band=b, factor=f), 1
-        )
+        win, t = best_of(partial(solve_window, grid, goal, start, band=band, factor=factor), 1)
         e = window_error(win, full)
         print(
             f"| band {band:g} m, coarse x{factor} | {t:.2f} | {t_full / t:.1f}x | "

@@ -392,3 +392,11 @@ def residual_restrict(x, b, fixed, fixed_c, out, scale):  # pragma: no cover - c
                         + 0.25 * (x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i])
                     )
             out[jc, ic] = scale * s
+
+
+@njit(cache=True)
+def rb_sweeps(x, b, fixed, first, n):  # pragma: no cover - compiled
+    """``n`` calls of ``rb_sweep`` in one compiled call (the coarsest level's many sweeps cost
+    more in dispatch than in arithmetic)."""
+    for _ in range(n):
+        rb_sweep(x, b, fixed, first)

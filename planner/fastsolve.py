@@ -5,10 +5,13 @@ multigrid-preconditioned conjugate gradients to an absolute residual below ``tol
 region where V is below a floor solved again as its own Dirichlet problem scaled to 1, until every
 cell has a strictly lower 4-neighbour in W = -log V. What differs:
 
-- residual and restriction are fused (one pass less per V-cycle level);
-- the two "continue the V solve to tol / 100, tol / 1e4" rounds are skipped where they cannot
-  help: when the defective cells lie deeper than ``tol`` (an absolute tolerance cannot resolve
-  V < tol, so on dense lots they only cost time);
+- residual and restriction are fused (one pass less per V-cycle level), and each level's sweeps
+  are one compiled call (the coarsest level's 2 x 4 x max(shape) sweeps cost more in dispatch
+  than in arithmetic: about 0.4 ms per V-cycle);
+- the two "continue the V solve to tol / 100, tol / 1e4" rounds are skipped where they do not
+  help: when over 5 % of the cells are defective and all of them lie below 1e3 tol (on the dense
+  1000 x 600 lots 30 % are, and the extra iterations leave most of them to the peeling anyway;
+  a few defects in noise far below tol, as on the 200 x 120 lot, they do clean up);
 - an optional warm start ``w0`` (an earlier W, see ``Field.update``) seeds the V solve.
 """
 
@@ -47,16 +50,13 @@ class FastMultigrid:
         x[...] = 0.0
         if lev == len(self.fixed) - 1:
             for first in (0, 1):
-                for _ in range(4 * max(x.shape)):
-                    K.rb_sweep(x, b, fixed, first)
+                K.rb_sweeps(x, b, fixed, first, 4 * max(x.shape))
             return
-        for _ in range(2):
-            K.rb_sweep(x, b, fixed, 0)
+        K.rb_sweeps(x, b, fixed, 0, 2)
         K.residual_restrict(x, b, fixed, self.fixed[lev + 1], self.b[lev + 1], 1.0)
         self._cycle(lev + 1)
         K.prolong_add(x, self.x[lev + 1], fixed)
-        for _ in range(2):
-            K.rb_sweep(x, b, fixed, 1)
+        K.rb_sweeps(x, b, fixed, 1, 2)
 
 
 def mg_pcg_fast(
@@ -65,13 +65,13 @@ def mg_pcg_fast(
     """``solvers.mg_pcg`` with the fused V-cycle (in place on v; fixed cells keep their values);
     stops when the largest residual |mean of neighbours - v| < tol."""
     mg = FastMultigrid(fixed)
-    r = np.zeros_like(v)
-    K.residual(v, np.zeros_like(v), fixed, r)
+    r = np.empty_like(v)  # residual writes every cell
+    K.residual(v, mg.b[0], fixed, r)  # b = 0: mg.b[0] is still the zero array here
     res = float(np.abs(r).max())
     if res < tol:
         return 0, res
     e = np.zeros_like(v)
-    z = np.zeros_like(v)
+    z = np.empty_like(v)  # the V-cycle zeroes its output
     q = np.zeros_like(v)
     mg.apply(r, z)
     p = z.copy()
@@ -113,8 +113,8 @@ def solve_peeled_fast(
     """
     shape = problem.unknown.shape
     v = np.zeros(shape)
-    if w0 is not None:
-        ok = problem.unknown & np.isfinite(w0)
+    if w0 is not None:  # only where the solve resolves V: an old value far below tol stays
+        ok = problem.unknown & (w0 < -np.log(1e3 * tol))  # as it was and can leave a defect
         v[ok] = np.exp(-w0[ok])
     v[problem.goal] = 1.0
     its, res = mg_pcg_fast(v, problem.fixed, tol, max_iter)
@@ -122,8 +122,9 @@ def solve_peeled_fast(
     converged = bool(res < tol)
     w = _w_of(v, problem)
     bad = K.descent_defects(w, problem.unknown)
-    for k in (1, 2):  # more V iterations help only where the defects lie above tol
-        if not bad.any() or float(v[bad].max()) < 1e3 * tol:
+    n_unknown = max(int(problem.unknown.sum()), 1)
+    for k in (1, 2):  # more V iterations: worth it unless many defects lie far below tol
+        if not bad.any() or (bad.sum() > 0.05 * n_unknown and float(v[bad].max()) < 1e3 * tol):
             break
         its, res = mg_pcg_fast(v, problem.fixed, tol * 1e-2**k, min(max_iter, 25))
         total_its += its

@@ -216,20 +216,16 @@ class Multigrid:
     def _cycle(self, lev: int) -> None:
         x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
         x[...] = 0.0
-        if lev == len(self.fixed) - 1:
-            for _ in range(4 * max(x.shape)):
-                K.rb_sweep(x, b, fixed, 0)
-            for _ in range(4 * max(x.shape)):
-                K.rb_sweep(x, b, fixed, 1)
+        if lev == len(self.fixed) - 1:  # many sweeps of a tiny grid: one compiled call each
+            K.rb_sweeps(x, b, fixed, 0, 4 * max(x.shape))
+            K.rb_sweeps(x, b, fixed, 1, 4 * max(x.shape))
             return
-        for _ in range(self.pre):
-            K.rb_sweep(x, b, fixed, 0)
+        K.rb_sweeps(x, b, fixed, 0, self.pre)
         K.residual(x, b, fixed, self.r[lev])
         K.restrict_sum(self.r[lev], self.fixed[lev + 1], self.b[lev + 1], self.scale)
         self._cycle(lev + 1)
         K.prolong_add(x, self.x[lev + 1], fixed)
-        for _ in range(self.post):
-            K.rb_sweep(x, b, fixed, 1)
+        K.rb_sweeps(x, b, fixed, 1, self.post)
 
 
 def mg_pcg(
