@@ -117,7 +117,7 @@ def test_log_methods_survive_underflow_on_a_maze(helpers):
     direct = solve_field(grid, goal, method="direct")
     assert steps > 800
     assert (field_v(direct)[direct.reachable] == 0.0).any()  # V underflowed to exactly 0
-    for method in ("log-newton", "multigrid-log"):
+    for method in ("log-newton", "multigrid-log", "multigrid-log-fast"):
         f = solve_field(grid, goal, method=method)
         assert np.isfinite(f.potential).all()
         assert f.potential[f.reachable].max() > 745.0  # -log of the smallest float64
@@ -126,6 +126,22 @@ def test_log_methods_survive_underflow_on_a_maze(helpers):
         assert np.allclose(path[-1], goal)
     newton, peeled = (solve_field(grid, goal, method=m) for m in ("log-newton", "multigrid-log"))
     assert np.abs(newton.potential - peeled.potential)[newton.reachable].max() < 1e-3
+
+
+@pytest.mark.parametrize("occupancy", [0.35, 0.7, 0.9])
+def test_fast_method_equals_the_default_and_descends_everywhere(occupancy):
+    from planner.synthetic import car_park
+
+    lot = car_park(0.5, np.random.default_rng(7), occupancy=occupancy)
+    fast = solve_field(lot.grid, lot.goal, method="multigrid-log-fast")
+    default = solve_field(lot.grid, lot.goal)
+    direct = solve_field(lot.grid, lot.goal, method="direct")
+    assert fast.converged and fast.transform == "-log V"
+    assert np.abs(fast.v() - default.v()).max() < 1e-11
+    assert np.abs(fast.v() - direct.v()).max() < 1e-11
+    resolved = direct.v() > 1e-8
+    assert np.abs(fast.potential - direct.w())[resolved].max() < 1e-4
+    assert descent_success(fast)[fast.reachable].all()
 
 
 def test_descent_reaches_goal_from_every_cell_of_small_lot_and_maze(small_lot, small_maze):
