@@ -62,22 +62,27 @@ def _start(geo, along: float = -10.0) -> tuple[float, float, float]:
     return float(c[0]), float(c[1]), float(bay.heading - math.pi / 2)
 
 
-def _sat_overlap(p: np.ndarray, q: np.ndarray) -> bool:
-    for poly in (p, q):
-        for k in range(len(poly)):
-            e = poly[(k + 1) % len(poly)] - poly[k]
-            axis = np.array([-e[1], e[0]])
-            a, b = p @ axis, q @ axis
-            if a.max() < b.min() or b.max() < a.min():
-                return False
-    return True
+def _sat_overlaps(body: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """Which convex quadrilaterals (n, 4, 2) overlap the convex ``body`` (4, 2)? (by SAT)"""
+    edges = np.concatenate(
+        [np.broadcast_to(np.roll(body, -1, 0) - body, rects.shape), np.roll(rects, -1, 1) - rects],
+        axis=1,
+    )  # (n, 8, 2): the body's edges and each rectangle's
+    axes = np.stack([-edges[..., 1], edges[..., 0]], axis=-1)
+    pb = np.einsum("kd,nad->nak", body, axes)  # (n, 8, 4) body corners on each axis
+    pr = np.einsum("nkd,nad->nak", rects, axes)
+    separated = (pb.max(-1) < pr.min(-1)) | (pr.max(-1) < pb.min(-1))
+    return ~separated.any(axis=1)
 
 
-def _segments_cross(a0, a1, b0, b1) -> bool:
+def _segments_cross(a0, a1, b0, b1) -> np.ndarray:
+    """Do segments a0-a1 cross segments b0-b1? (broadcast over leading axes; proper crossings)"""
+
     def orient(p, q, r):
-        return np.sign((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
+        return np.sign((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+                       - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))  # fmt: skip
 
-    return orient(a0, a1, b0) != orient(a0, a1, b1) and orient(b0, b1, a0) != orient(b0, b1, a1)
+    return (orient(a0, a1, b0) != orient(a0, a1, b1)) & (orient(b0, b1, a0) != orient(b0, b1, a1))
 
 
 def _assert_collision_free(m: Manoeuvre, geo, rects: np.ndarray) -> None:
@@ -86,24 +91,40 @@ def _assert_collision_free(m: Manoeuvre, geo, rects: np.ndarray) -> None:
     assert steps.max() <= 0.1 + 1e-9
     boundary = geo.boundary_segments()
     u, v = np.meshgrid(np.linspace(-0.5, 0.5, 19), np.linspace(-0.5, 0.5, 9))
+    points = []
     for pose in m.poses:
         body = CAR.rectangle(pose)
-        near = np.abs(rects.mean(axis=1) - body.mean(axis=0)).max(axis=1) < 6.0
-        for r in rects[near]:
-            assert not _sat_overlap(body, r), f"pose {pose} hits a parked car"
-        edges = [(body[k], body[(k + 1) % 4]) for k in range(4)]
-        for s0, s1 in boundary:
-            assert not any(_segments_cross(a, b, s0, s1) for a, b in edges)
-        ax = body[1] - body[0]
-        ay = body[3] - body[0]
-        pts = body.mean(axis=0) + u.ravel()[:, None] * ax + v.ravel()[:, None] * ay
-        assert geo.contains(pts).all(), f"pose {pose} leaves the drivable area"
+        hit = _sat_overlaps(body, rects)
+        assert not hit.any(), f"pose {pose} hits the parked car {rects[hit][0].mean(axis=0)}"
+        e0, e1 = body[:, None, :], np.roll(body, -1, 0)[:, None, :]
+        assert not _segments_cross(e0, e1, boundary[None, :, 0], boundary[None, :, 1]).any()
+        ax, ay = body[1] - body[0], body[3] - body[0]
+        points.append(body.mean(axis=0) + u.ravel()[:, None] * ax + v.ravel()[:, None] * ay)
+    inside = geo.contains(np.vstack(points)).reshape(len(m.poses), -1).all(axis=1)
+    assert inside.all(), f"poses {m.poses[~inside][:3]} leave the drivable area"
 
 
 @pytest.fixture(scope="module")
 def tight():
     geo, rects, checker = _lot("all")
     return geo, rects, checker, _goals(geo)
+
+
+def test_exact_check_catches_collisions(tight) -> None:
+    """The re-check itself: a path through a parked car, or off the lot, fails it."""
+    geo, rects, _checker, _goals = tight
+    centre = rects[0].mean(axis=0)
+    through = np.column_stack([centre[0] + np.linspace(-3, 3, 61), np.full(61, centre[1])])
+    poses = np.column_stack([through, np.zeros(61)])
+    m = Manoeuvre(poses, np.ones(61, int), np.zeros(0, int), 6.0, 0.0, 0, 0)
+    with pytest.raises(AssertionError, match="parked car"):
+        _assert_collision_free(m, geo, rects)
+    xmin, ymin = geo.bounds[0], geo.bounds[1]
+    off = np.column_stack([np.linspace(xmin - 3, xmin + 3, 61), np.full(61, ymin + 1.0)])
+    m = Manoeuvre(np.column_stack([off, np.zeros(61)]), np.ones(61, int), np.zeros(0, int),
+                  6.0, 0.0, 0, 0)  # fmt: skip
+    with pytest.raises(AssertionError):
+        _assert_collision_free(m, geo, rects[:0])
 
 
 def test_tight_bay_any_reverses_in(tight) -> None:
