@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import ndimage
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -44,33 +45,107 @@ TODAY = "multigrid-log"  # today's default
 BEFORE = "multigrid-log @0343bf1"  # today's default as it was before issue 11 (same values)
 
 
-def _cycle_per_call(self, lev: int) -> None:
-    """solvers.Multigrid._cycle as of commit 0343bf1: one compiled call per sweep."""
-    x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
-    x[...] = 0.0
-    if lev == len(self.fixed) - 1:
-        for first in (0, 1):
+# --- solvers.Multigrid and solvers.mg_pcg verbatim as of commit 0343bf1 (the baseline) ---
+
+
+class Multigrid0343:
+    """Cell-centred geometric multigrid V-cycle for A = I - N/4 on the unknown cells.
+
+    A coarse cell is unknown if at least ``need`` of its 4 children are; residuals are restricted by
+    ``scale`` times the sum of the children, corrections prolonged piecewise constant (aggregation);
+    red-black Gauss-Seidel smoothing before, black-red after: a symmetric preconditioner for
+    conjugate gradients. need=3, scale=1 were the fastest on the car park (14 PCG iterations to a
+    residual of 1e-12 at 1000 x 600, against 32 for need=1, scale=0.7).
+    """
+
+    def __init__(
+        self,
+        fixed: NDArray[np.bool_],
+        pre: int = 2,
+        post: int = 2,
+        coarse: int = 8,
+        scale: float = 1.0,
+        need: int = 3,
+    ):
+        self.fixed = [np.ascontiguousarray(fixed)]
+        while min(self.fixed[-1].shape) - 2 > coarse:
+            ny, nx = (s - 2 for s in self.fixed[-1].shape)
+            fc = np.empty(((ny + 1) // 2 + 2, (nx + 1) // 2 + 2), dtype=bool)
+            K.coarsen_fixed(self.fixed[-1], fc, need)
+            self.fixed.append(fc)
+        self.pre = pre
+        self.post = post
+        self.scale = scale
+        self.x = [np.zeros(f.shape) for f in self.fixed]
+        self.b = [np.zeros(f.shape) for f in self.fixed]
+        self.r = [np.zeros(f.shape) for f in self.fixed]
+
+    def apply(self, rhs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+        """out = V-cycle(rhs) starting from zero (rhs and out are used in place, not copied)."""
+        self.b[0] = rhs
+        self.x[0] = out
+        self._cycle(0)
+
+    def _cycle(self, lev: int) -> None:
+        x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
+        x[...] = 0.0
+        if lev == len(self.fixed) - 1:
             for _ in range(4 * max(x.shape)):
-                K.rb_sweep(x, b, fixed, first)
-        return
-    for _ in range(self.pre):
-        K.rb_sweep(x, b, fixed, 0)
-    K.residual(x, b, fixed, self.r[lev])
-    K.restrict_sum(self.r[lev], self.fixed[lev + 1], self.b[lev + 1], self.scale)
-    self._cycle(lev + 1)
-    K.prolong_add(x, self.x[lev + 1], fixed)
-    for _ in range(self.post):
-        K.rb_sweep(x, b, fixed, 1)
+                K.rb_sweep(x, b, fixed, 0)
+            for _ in range(4 * max(x.shape)):
+                K.rb_sweep(x, b, fixed, 1)
+            return
+        for _ in range(self.pre):
+            K.rb_sweep(x, b, fixed, 0)
+        K.residual(x, b, fixed, self.r[lev])
+        K.restrict_sum(self.r[lev], self.fixed[lev + 1], self.b[lev + 1], self.scale)
+        self._cycle(lev + 1)
+        K.prolong_add(x, self.x[lev + 1], fixed)
+        for _ in range(self.post):
+            K.rb_sweep(x, b, fixed, 1)
+
+
+def mg_pcg_0343(
+    v: NDArray[np.float64], fixed: NDArray[np.bool_], tol: float, max_iter: int
+) -> tuple[int, float]:
+    """Conjugate gradients preconditioned by a multigrid V-cycle, in place on v (fixed cells
+    keep their values); stops when the largest residual |mean of neighbours - v| < tol."""
+    mg = Multigrid0343(fixed)
+    zero = np.zeros_like(v)
+    r = np.zeros_like(v)
+    K.residual(v, zero, fixed, r)
+    e = np.zeros_like(v)
+    z = np.zeros_like(v)
+    q = np.zeros_like(v)
+    res = float(np.abs(r).max())
+    if res < tol:
+        return 0, res
+    mg.apply(r, z)
+    p = z.copy()
+    rz = K.dot(r, z)
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007
+        pq = K.apply_a_dot(p, fixed, q)
+        alpha = rz / pq
+        res = K.cg_update(e, r, p, q, alpha)
+        if res < tol:
+            break
+        mg.apply(r, z)
+        rz_new = K.dot(r, z)
+        K.cg_direction(p, z, rz_new / rz)
+        rz = rz_new
+    v += e
+    return it, res
 
 
 def solve_before(grid, goal) -> Field:
-    """Today's default with the V-cycle of 0343bf1 (bitwise the same field, slower)."""
-    now = S.Multigrid._cycle
-    S.Multigrid._cycle = _cycle_per_call  # type: ignore[method-assign]
+    """Today's default with the V-cycle and CG of 0343bf1 (bitwise the same field, slower)."""
+    now = S.mg_pcg
+    S.mg_pcg = mg_pcg_0343
     try:
         return solve_field(grid, goal, method=TODAY)
     finally:
-        S.Multigrid._cycle = now  # type: ignore[method-assign]
+        S.mg_pcg = now
 
 
 HEADER = (

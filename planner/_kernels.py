@@ -400,3 +400,121 @@ def rb_sweeps(x, b, fixed, first, n):  # pragma: no cover - compiled
     more in dispatch than in arithmetic)."""
     for _ in range(n):
         rb_sweep(x, b, fixed, first)
+
+
+# --- the same kernels over runs of unknown cells ("spans"), skipping fixed cells entirely ---
+# On e2's grid 70 % of the cells are fixed and a sweep spent about 40 % of its time on them.
+
+
+@njit(cache=True)
+def unknown_spans(fixed):  # pragma: no cover - compiled
+    """Runs [start, stop) of unknown cells per row: (row_ptr (ny+1), starts, stops)."""
+    ny, nx = fixed.shape
+    ptr = np.zeros(ny + 1, dtype=np.int64)
+    starts = np.empty(ny * nx // 2 + ny, dtype=np.int64)
+    stops = np.empty(ny * nx // 2 + ny, dtype=np.int64)
+    n = 0
+    for j in range(ny):
+        i = 0
+        while i < nx:
+            if fixed[j, i]:
+                i += 1
+                continue
+            k = i
+            while k < nx and not fixed[j, k]:
+                k += 1
+            starts[n] = i
+            stops[n] = k
+            n += 1
+            i = k
+        ptr[j + 1] = n
+    return ptr, starts[:n].copy(), stops[:n].copy()
+
+
+@njit(cache=True)
+def _rb_row_spans(x, b, ptr, starts, stops, j, colour):  # pragma: no cover - compiled
+    par = (1 + ((j + 1 + colour) & 1)) & 1  # the parity of i that rb_sweep visits in row j
+    for r in range(ptr[j], ptr[j + 1]):
+        i0 = starts[r]
+        first = i0 if (i0 & 1) == par else i0 + 1
+        for i in range(first, stops[r], 2):
+            s = x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i]
+            x[j, i] = b[j, i] + 0.25 * s
+
+
+@njit(cache=True)
+def rb_sweeps_spans(x, b, ptr, starts, stops, first, n):  # pragma: no cover - compiled
+    """``rb_sweeps`` over the spans of ``unknown_spans(fixed)``: the same updates in the same
+    order, fixed cells not visited."""
+    ny = x.shape[0]
+    second = 1 - first
+    for _ in range(n):
+        for j in range(1, ny - 1):
+            _rb_row_spans(x, b, ptr, starts, stops, j, first)
+            if j > 1:
+                _rb_row_spans(x, b, ptr, starts, stops, j - 1, second)
+        if ny > 2:
+            _rb_row_spans(x, b, ptr, starts, stops, ny - 2, second)
+
+
+@njit(cache=True)
+def prolong_add_spans(x, e_c, ptr, starts, stops):  # pragma: no cover - compiled
+    """``prolong_add`` over spans."""
+    ny = x.shape[0]
+    for j in range(1, ny - 1):
+        jc = (j + 1) // 2
+        for r in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[r], stops[r]):
+                x[j, i] += e_c[jc, (i + 1) // 2]
+
+
+@njit(cache=True)
+def apply_a_dot_spans(p, ptr, starts, stops, q):  # pragma: no cover - compiled
+    """``apply_a_dot`` over spans (q must be 0 on fixed cells already); returns p . q."""
+    ny = p.shape[0]
+    s = 0.0
+    for j in range(1, ny - 1):
+        for r in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[r], stops[r]):
+                v = p[j, i] - 0.25 * (p[j, i + 1] + p[j, i - 1] + p[j + 1, i] + p[j - 1, i])
+                q[j, i] = v
+                s += p[j, i] * v
+    return s
+
+
+@njit(cache=True)
+def cg_step_spans(x, r, p, q, alpha, ptr, starts, stops):  # pragma: no cover - compiled
+    """``cg_update`` over spans (p, q, r are 0 on fixed cells): returns max |r|."""
+    ny = x.shape[0]
+    m = 0.0
+    for j in range(ny):
+        for k in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[k], stops[k]):
+                x[j, i] += alpha * p[j, i]
+                r[j, i] -= alpha * q[j, i]
+                a = abs(r[j, i])
+                if a > m:
+                    m = a
+    return m
+
+
+@njit(cache=True)
+def dot_spans(a, b, ptr, starts, stops):  # pragma: no cover - compiled
+    """Sum of a * b over spans."""
+    ny = a.shape[0]
+    s = 0.0
+    for j in range(ny):
+        for k in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[k], stops[k]):
+                s += a[j, i] * b[j, i]
+    return s
+
+
+@njit(cache=True)
+def cg_direction_spans(p, z, beta, ptr, starts, stops):  # pragma: no cover - compiled
+    """p = z + beta p over spans (both 0 on fixed cells)."""
+    ny = p.shape[0]
+    for j in range(ny):
+        for k in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[k], stops[k]):
+                p[j, i] = z[j, i] + beta * p[j, i]

@@ -8,6 +8,9 @@ cell has a strictly lower 4-neighbour in W = -log V. What differs:
 - residual and restriction are fused (one pass less per V-cycle level), and each level's sweeps
   are one compiled call (the coarsest level's 2 x 4 x max(shape) sweeps cost more in dispatch
   than in arithmetic: about 0.4 ms per V-cycle);
+- every kernel but the restriction runs over the runs of unknown cells of each row, never
+  visiting fixed cells (70 % of e2's grid, where a sweep spent about 40 % of its time on them);
+  the arithmetic and its order are those of the cell-by-cell kernels, bit for bit;
 - the two "continue the V solve to tol / 100, tol / 1e4" rounds are skipped where they do not
   help: when over 5 % of the cells are defective and all of them lie below 1e3 tol (on the dense
   1000 x 600 lots 30 % are, and the extra iterations leave most of them to the peeling anyway;
@@ -27,7 +30,7 @@ from planner.solvers import Problem, Solution
 
 class FastMultigrid:
     """The V-cycle of ``solvers.Multigrid`` (need 3 of 4 children, piecewise-constant transfers,
-    2 + 2 red-black sweeps) with the residual fused into the restriction."""
+    2 + 2 red-black sweeps) with the residual fused into the restriction, over unknown spans."""
 
     def __init__(self, fixed: NDArray[np.bool_], coarse: int = 8, need: int = 3):
         self.fixed = [np.ascontiguousarray(fixed)]
@@ -38,6 +41,7 @@ class FastMultigrid:
             self.fixed.append(fc)
         self.x = [np.zeros(f.shape) for f in self.fixed]
         self.b = [np.zeros(f.shape) for f in self.fixed]
+        self.spans = [K.unknown_spans(f) for f in self.fixed]
 
     def apply(self, rhs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
         """out = V-cycle(rhs) from zero (both used in place)."""
@@ -48,15 +52,16 @@ class FastMultigrid:
     def _cycle(self, lev: int) -> None:
         x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
         x[...] = 0.0
+        ptr, st, so = self.spans[lev]
         if lev == len(self.fixed) - 1:
             for first in (0, 1):
-                K.rb_sweeps(x, b, fixed, first, 4 * max(x.shape))
+                K.rb_sweeps_spans(x, b, ptr, st, so, first, 4 * max(x.shape))
             return
-        K.rb_sweeps(x, b, fixed, 0, 2)
+        K.rb_sweeps_spans(x, b, ptr, st, so, 0, 2)
         K.residual_restrict(x, b, fixed, self.fixed[lev + 1], self.b[lev + 1], 1.0)
         self._cycle(lev + 1)
-        K.prolong_add(x, self.x[lev + 1], fixed)
-        K.rb_sweeps(x, b, fixed, 1, 2)
+        K.prolong_add_spans(x, self.x[lev + 1], ptr, st, so)
+        K.rb_sweeps_spans(x, b, ptr, st, so, 1, 2)
 
 
 def mg_pcg_fast(
@@ -73,18 +78,19 @@ def mg_pcg_fast(
     e = np.zeros_like(v)
     z = np.empty_like(v)  # the V-cycle zeroes its output
     q = np.zeros_like(v)
+    ptr, st, so = mg.spans[0]
     mg.apply(r, z)
     p = z.copy()
-    rz = K.dot(r, z)
+    rz = K.dot_spans(r, z, ptr, st, so)
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007
-        alpha = rz / K.apply_a_dot(p, fixed, q)
-        res = K.cg_update(e, r, p, q, alpha)
+        alpha = rz / K.apply_a_dot_spans(p, ptr, st, so, q)
+        res = K.cg_step_spans(e, r, p, q, alpha, ptr, st, so)
         if res < tol:
             break
         mg.apply(r, z)
-        rz_new = K.dot(r, z)
-        K.cg_direction(p, z, rz_new / rz)
+        rz_new = K.dot_spans(r, z, ptr, st, so)
+        K.cg_direction_spans(p, z, rz_new / rz, ptr, st, so)
         rz = rz_new
     v += e
     return it, float(res)

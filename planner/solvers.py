@@ -206,6 +206,7 @@ class Multigrid:
         self.x = [np.zeros(f.shape) for f in self.fixed]
         self.b = [np.zeros(f.shape) for f in self.fixed]
         self.r = [np.zeros(f.shape) for f in self.fixed]
+        self.spans = [K.unknown_spans(f) for f in self.fixed]  # runs of unknown cells per row
 
     def apply(self, rhs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
         """out = V-cycle(rhs) starting from zero (rhs and out are used in place, not copied)."""
@@ -216,16 +217,17 @@ class Multigrid:
     def _cycle(self, lev: int) -> None:
         x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
         x[...] = 0.0
+        ptr, st, so = self.spans[lev]  # the kernels skip fixed cells (same arithmetic, order)
         if lev == len(self.fixed) - 1:  # many sweeps of a tiny grid: one compiled call each
-            K.rb_sweeps(x, b, fixed, 0, 4 * max(x.shape))
-            K.rb_sweeps(x, b, fixed, 1, 4 * max(x.shape))
+            K.rb_sweeps_spans(x, b, ptr, st, so, 0, 4 * max(x.shape))
+            K.rb_sweeps_spans(x, b, ptr, st, so, 1, 4 * max(x.shape))
             return
-        K.rb_sweeps(x, b, fixed, 0, self.pre)
+        K.rb_sweeps_spans(x, b, ptr, st, so, 0, self.pre)
         K.residual(x, b, fixed, self.r[lev])
         K.restrict_sum(self.r[lev], self.fixed[lev + 1], self.b[lev + 1], self.scale)
         self._cycle(lev + 1)
-        K.prolong_add(x, self.x[lev + 1], fixed)
-        K.rb_sweeps(x, b, fixed, 1, self.post)
+        K.prolong_add_spans(x, self.x[lev + 1], ptr, st, so)
+        K.rb_sweeps_spans(x, b, ptr, st, so, 1, self.post)
 
 
 def mg_pcg(
@@ -243,19 +245,20 @@ def mg_pcg(
     res = float(np.abs(r).max())
     if res < tol:
         return 0, res
+    ptr, st, so = mg.spans[0]  # p, q, r, z and e are 0 on fixed cells: skipped
     mg.apply(r, z)
     p = z.copy()
-    rz = K.dot(r, z)
+    rz = K.dot_spans(r, z, ptr, st, so)
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007
-        pq = K.apply_a_dot(p, fixed, q)
+        pq = K.apply_a_dot_spans(p, ptr, st, so, q)
         alpha = rz / pq
-        res = K.cg_update(e, r, p, q, alpha)
+        res = K.cg_step_spans(e, r, p, q, alpha, ptr, st, so)
         if res < tol:
             break
         mg.apply(r, z)
-        rz_new = K.dot(r, z)
-        K.cg_direction(p, z, rz_new / rz)
+        rz_new = K.dot_spans(r, z, ptr, st, so)
+        K.cg_direction_spans(p, z, rz_new / rz, ptr, st, so)
         rz = rz_new
     v += e
     return it, res
