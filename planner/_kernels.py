@@ -366,42 +366,6 @@ def descent_defects(pot, unknown):  # pragma: no cover - compiled
     return bad
 
 
-@njit(cache=True)
-def residual_restrict(x, b, fixed, fixed_c, out, scale):  # pragma: no cover - compiled
-    """Coarse rhs ``scale`` * sum over the 2 x 2 children of r = b - A x (``residual`` fused
-    into ``restrict_sum``: no fine residual array, one pass less)."""
-    nyc, nxc = out.shape
-    ny, nx = x.shape
-    for jc in range(nyc):
-        for ic in range(nxc):
-            if fixed_c[jc, ic]:
-                out[jc, ic] = 0.0
-                continue
-            s = 0.0
-            for dj in range(2):
-                j = 2 * jc - 1 + dj
-                if j < 1 or j > ny - 2:
-                    continue
-                for di in range(2):
-                    i = 2 * ic - 1 + di
-                    if i < 1 or i > nx - 2 or fixed[j, i]:
-                        continue
-                    s += (
-                        b[j, i]
-                        - x[j, i]
-                        + 0.25 * (x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i])
-                    )
-            out[jc, ic] = scale * s
-
-
-@njit(cache=True)
-def rb_sweeps(x, b, fixed, first, n):  # pragma: no cover - compiled
-    """``n`` calls of ``rb_sweep`` in one compiled call (the coarsest level's many sweeps cost
-    more in dispatch than in arithmetic)."""
-    for _ in range(n):
-        rb_sweep(x, b, fixed, first)
-
-
 # --- the same kernels over runs of unknown cells ("spans"), skipping fixed cells entirely ---
 # On e2's grid 70 % of the cells are fixed and a sweep spent about 40 % of its time on them.
 
@@ -444,8 +408,9 @@ def _rb_row_spans(x, b, ptr, starts, stops, j, colour):  # pragma: no cover - co
 
 @njit(cache=True)
 def rb_sweeps_spans(x, b, ptr, starts, stops, first, n):  # pragma: no cover - compiled
-    """``rb_sweeps`` over the spans of ``unknown_spans(fixed)``: the same updates in the same
-    order, fixed cells not visited."""
+    """``n`` calls of ``rb_sweep`` over the spans of ``unknown_spans(fixed)``: the same updates
+    in the same order, fixed cells not visited, and one compiled call (the coarsest level's many
+    sweeps cost more in dispatch than in arithmetic)."""
     ny = x.shape[0]
     second = 1 - first
     for _ in range(n):
@@ -518,3 +483,54 @@ def cg_direction_spans(p, z, beta, ptr, starts, stops):  # pragma: no cover - co
         for k in range(ptr[j], ptr[j + 1]):
             for i in range(starts[k], stops[k]):
                 p[j, i] = z[j, i] + beta * p[j, i]
+
+
+@njit(cache=True)
+def residual_spans(x, b, ptr, starts, stops, r):  # pragma: no cover - compiled
+    """``residual`` over spans (r must be 0 on fixed cells already)."""
+    ny = x.shape[0]
+    for j in range(1, ny - 1):
+        for k in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[k], stops[k]):
+                r[j, i] = (
+                    b[j, i]
+                    - x[j, i]
+                    + 0.25 * (x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i])
+                )
+
+
+@njit(cache=True)
+def restrict_sum_spans(r, ptr_c, starts_c, stops_c, out, scale):  # pragma: no cover - compiled
+    """``restrict_sum`` over the coarse spans (out must be 0 on fixed coarse cells already)."""
+    nyc = out.shape[0]
+    for jc in range(nyc):
+        j = 2 * jc - 1
+        for k in range(ptr_c[jc], ptr_c[jc + 1]):
+            for ic in range(starts_c[k], stops_c[k]):
+                i = 2 * ic - 1
+                out[jc, ic] = scale * (r[j, i] + r[j, i + 1] + r[j + 1, i] + r[j + 1, i + 1])
+
+
+@njit(cache=True)
+def residual_restrict_spans(x, b, fixed, ptr_c, starts_c, stops_c, out, scale):  # pragma: no cover
+    """``residual_restrict`` over the coarse spans (out must be 0 on fixed coarse cells)."""
+    ny, nx = x.shape
+    nyc = out.shape[0]
+    for jc in range(nyc):
+        for k in range(ptr_c[jc], ptr_c[jc + 1]):
+            for ic in range(starts_c[k], stops_c[k]):
+                s = 0.0
+                for dj in range(2):
+                    j = 2 * jc - 1 + dj
+                    if j < 1 or j > ny - 2:
+                        continue
+                    for di in range(2):
+                        i = 2 * ic - 1 + di
+                        if i < 1 or i > nx - 2 or fixed[j, i]:
+                            continue
+                        s += (
+                            b[j, i]
+                            - x[j, i]
+                            + 0.25 * (x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i])
+                        )
+                out[jc, ic] = scale * s

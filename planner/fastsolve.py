@@ -8,7 +8,8 @@ cell has a strictly lower 4-neighbour in W = -log V. What differs:
 - residual and restriction are fused (one pass less per V-cycle level), and each level's sweeps
   are one compiled call (the coarsest level's 2 x 4 x max(shape) sweeps cost more in dispatch
   than in arithmetic: about 0.4 ms per V-cycle);
-- every kernel but the restriction runs over the runs of unknown cells of each row, never
+- every kernel runs over the runs of unknown cells of each row (of the coarse grid for the
+  restriction), never
   visiting fixed cells (70 % of e2's grid, where a sweep spent about 40 % of its time on them);
   the arithmetic and its order are those of the cell-by-cell kernels, bit for bit;
 - the two "continue the V solve to tol / 100, tol / 1e4" rounds are skipped where they do not
@@ -58,7 +59,8 @@ class FastMultigrid:
                 K.rb_sweeps_spans(x, b, ptr, st, so, first, 4 * max(x.shape))
             return
         K.rb_sweeps_spans(x, b, ptr, st, so, 0, 2)
-        K.residual_restrict(x, b, fixed, self.fixed[lev + 1], self.b[lev + 1], 1.0)
+        pc, sc, oc = self.spans[lev + 1]
+        K.residual_restrict_spans(x, b, fixed, pc, sc, oc, self.b[lev + 1], 1.0)
         self._cycle(lev + 1)
         K.prolong_add_spans(x, self.x[lev + 1], ptr, st, so)
         K.rb_sweeps_spans(x, b, ptr, st, so, 1, 2)

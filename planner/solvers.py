@@ -215,7 +215,7 @@ class Multigrid:
         self._cycle(0)
 
     def _cycle(self, lev: int) -> None:
-        x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
+        x, b = self.x[lev], self.b[lev]
         x[...] = 0.0
         ptr, st, so = self.spans[lev]  # the kernels skip fixed cells (same arithmetic, order)
         if lev == len(self.fixed) - 1:  # many sweeps of a tiny grid: one compiled call each
@@ -223,8 +223,9 @@ class Multigrid:
             K.rb_sweeps_spans(x, b, ptr, st, so, 1, 4 * max(x.shape))
             return
         K.rb_sweeps_spans(x, b, ptr, st, so, 0, self.pre)
-        K.residual(x, b, fixed, self.r[lev])
-        K.restrict_sum(self.r[lev], self.fixed[lev + 1], self.b[lev + 1], self.scale)
+        K.residual_spans(x, b, ptr, st, so, self.r[lev])
+        pc, sc, oc = self.spans[lev + 1]
+        K.restrict_sum_spans(self.r[lev], pc, sc, oc, self.b[lev + 1], self.scale)
         self._cycle(lev + 1)
         K.prolong_add_spans(x, self.x[lev + 1], ptr, st, so)
         K.rb_sweeps_spans(x, b, ptr, st, so, 1, self.post)
