@@ -534,3 +534,13 @@ def residual_restrict_spans(x, b, fixed, ptr_c, starts_c, stops_c, out, scale): 
                             + 0.25 * (x[j, i + 1] + x[j, i - 1] + x[j + 1, i] + x[j - 1, i])
                         )
                 out[jc, ic] = scale * s
+
+
+@njit(cache=True)
+def zero_spans(x, ptr, starts, stops):  # pragma: no cover - compiled
+    """x = 0 on the spans (fixed cells are never written by the span kernels: they stay 0)."""
+    ny = x.shape[0]
+    for j in range(ny):
+        for k in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[k], stops[k]):
+                x[j, i] = 0.0

@@ -45,15 +45,15 @@ class FastMultigrid:
         self.spans = [K.unknown_spans(f) for f in self.fixed]
 
     def apply(self, rhs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-        """out = V-cycle(rhs) from zero (both used in place)."""
+        """out = V-cycle(rhs) from zero (both used in place; out must be 0 on fixed cells)."""
         self.b[0] = rhs
         self.x[0] = out
         self._cycle(0)
 
     def _cycle(self, lev: int) -> None:
         x, b, fixed = self.x[lev], self.b[lev], self.fixed[lev]
-        x[...] = 0.0
         ptr, st, so = self.spans[lev]
+        K.zero_spans(x, ptr, st, so)  # x is 0 on fixed cells: nothing writes there
         if lev == len(self.fixed) - 1:
             for first in (0, 1):
                 K.rb_sweeps_spans(x, b, ptr, st, so, first, 4 * max(x.shape))
@@ -78,7 +78,7 @@ def mg_pcg_fast(
     if res < tol:
         return 0, res
     e = np.zeros_like(v)
-    z = np.empty_like(v)  # the V-cycle zeroes its output
+    z = np.zeros_like(v)  # the V-cycle zeroes its output's unknown cells only
     q = np.zeros_like(v)
     ptr, st, so = mg.spans[0]
     mg.apply(r, z)

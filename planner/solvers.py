@@ -209,15 +209,16 @@ class Multigrid:
         self.spans = [K.unknown_spans(f) for f in self.fixed]  # runs of unknown cells per row
 
     def apply(self, rhs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-        """out = V-cycle(rhs) starting from zero (rhs and out are used in place, not copied)."""
+        """out = V-cycle(rhs) starting from zero (rhs and out are used in place, not copied;
+        out must be 0 on fixed cells, which the cycle never writes)."""
         self.b[0] = rhs
         self.x[0] = out
         self._cycle(0)
 
     def _cycle(self, lev: int) -> None:
         x, b = self.x[lev], self.b[lev]
-        x[...] = 0.0
         ptr, st, so = self.spans[lev]  # the kernels skip fixed cells (same arithmetic, order)
+        K.zero_spans(x, ptr, st, so)  # x is 0 on fixed cells: nothing writes there
         if lev == len(self.fixed) - 1:  # many sweeps of a tiny grid: one compiled call each
             K.rb_sweeps_spans(x, b, ptr, st, so, 0, 4 * max(x.shape))
             K.rb_sweeps_spans(x, b, ptr, st, so, 1, 4 * max(x.shape))
