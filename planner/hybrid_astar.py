@@ -47,7 +47,7 @@ N_Q = 8
 C_HEAP, C_NODES, C_EXP, C_FIRST, C_STATUS = range(5)
 N_C = 5
 #: status codes
-RUNNING, FOUND, EXHAUSTED, LIMIT, GROW = 0, 1, 2, 3, 4
+RUNNING, FOUND, EXHAUSTED, LIMIT, GROW, BOUNDED = 0, 1, 2, 3, 4, 5
 _TWO_PI = 2.0 * math.pi
 
 
@@ -311,7 +311,10 @@ def search_chunk(
             C[C_STATUS] = FOUND if inc_i[0] >= 0 else EXHAUSTED
             return C[C_STATUS]
         f, node, C[C_HEAP] = _heap_pop(hf, hi, C[C_HEAP])
-        if inc_i[0] >= 0 and (f >= inc_f[0] or C[C_EXP] - C[C_FIRST] >= Q[Q_EXTRA]):
+        if f >= inc_f[0]:  # nothing cheaper left: the best solution, or none under the bound
+            C[C_STATUS] = FOUND if inc_i[0] >= 0 else BOUNDED
+            return C[C_STATUS]
+        if inc_i[0] >= 0 and C[C_EXP] - C[C_FIRST] >= Q[Q_EXTRA]:
             C[C_STATUS] = FOUND
             return FOUND
         b = ni[node, 3]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -47,7 +47,10 @@ class SearchConfig:
     every expansion within twice ``analytic_distance`` of a goal, less often further away; it
     tries the shortest word, and the ``rs_tries`` shortest within ``analytic_distance``. With
     ``shortcut`` the found path is straightened by Reeds-Shepp pieces (planner.shortcut) where
-    they are free and no dearer.
+    they are free and no dearer. With ``separate_goals`` several goals get a search each (the
+    others bounded by the best cost so far and by ``rival_factor`` times the winner's expansions)
+    and the cheapest wins; otherwise one search takes the first goal it reaches (faster, often
+    not the cheaper one).
     """
 
     margin: float = 0.1  # [m] (0.2 does not fit 45- and 60-degree bays: 0.13-0.17 m gaps)
@@ -70,6 +73,8 @@ class SearchConfig:
     rs_tries: int = 3
     analytic_distance: float = 3.0  # [m]
     shortcut: bool = True
+    separate_goals: bool = True
+    rival_factor: float = 8.0
 
     def __post_init__(self) -> None:
         positive: tuple[str, ...] = ("pos_tol", "heading_tol", "step", "cell", "sample_step")
@@ -92,6 +97,8 @@ class SearchConfig:
         for name in ("max_expansions", "heading_bins", "rs_tries"):
             if int(getattr(self, name)) < 1:
                 raise PlannerError(f"SearchConfig.{name} must be >= 1, got {getattr(self, name)!r}")
+        if not self.rival_factor >= 0:
+            raise PlannerError(f"SearchConfig.rival_factor must be >= 0, got {self.rival_factor!r}")
         if self.extra_expansions < 0:
             raise PlannerError("SearchConfig.extra_expansions must be >= 0")
         if self.max_seconds is not None and not self.max_seconds > 0:
@@ -257,37 +264,108 @@ def plan_manoeuvre(
     use = goal_arr[free_goals]
     index = np.flatnonzero(free_goals)
     fc, fgeo, goff = _field_terms(field, cost_to_go, use, checker)
-    lo, n = _window(s, use, checker, cfg)
-    P, Q = _parameters(car, cfg, lo, n, field is not None)
-    state = _State(cfg, n, s, use, goff, fc, fgeo, P, Q)
-    _run(state, checker, cfg, t0)
-    return state.result(index, checker, t0)
+    if not cfg.separate_goals or len(use) == 1:
+        state = _setup(s, use, goff, (fc, fgeo), checker, car, cfg, field is not None)
+        _run(state, checker, cfg, t0)
+        return state.result(index, checker, t0)
+    return _each_goal(s, use, index, goff, (fc, fgeo), checker, car, cfg, t0, field is not None)
+
+
+def _each_goal(s, use, index, goff, fterms, checker, car, cfg, t0, use_field) -> Manoeuvre:
+    """One search per goal, run side by side in turns; the cheapest manoeuvre wins.
+
+    Once one search has found its manoeuvre, the others go on only for a cheaper one: they stop
+    when their frontier is no cheaper (its cost is their bound) or after ``rival_factor`` times
+    as many expansions more as the winner needed (at least ``extra_expansions``), so an
+    impossible or dear goal costs a few times the easy one, not an exhaustive search.
+    """
+    states = {int(g): _setup(s, use[g : g + 1], goff[g : g + 1], fterms, checker, car, cfg,
+                             use_field) for g in range(len(use))}  # fmt: skip
+    active = sorted(states, key=lambda g: float(states[g].hf[0]))
+    caps: dict[int, int] = {}
+    best: Manoeuvre | None = None
+    bound = np.inf
+    errors: list[str] = []
+    while active:
+        for g in list(active):
+            st = states[g]
+            status = _advance(st, checker, _CHUNK // 2)
+            if status == H.RUNNING and st.C[H.C_EXP] < caps.get(g, cfg.max_expansions + 1):
+                continue
+            active.remove(g)
+            if st.inc_i[0] < 0:
+                if status in (H.EXHAUSTED, H.LIMIT):
+                    errors.append(f"goal {int(index[g])}: {_failure(st, status, cfg)}")
+                continue
+            bound = min(bound, float(st.inc_f[0]))  # search cost, before the shortcut
+            m = st.result(index[g : g + 1], checker, t0)
+            best = m if best is None or m.cost < best.cost else best
+            for o in active:
+                other = states[o]
+                if other.inc_i[0] < 0:
+                    other.inc_f[0] = min(other.inc_f[0], bound)
+                more = max(cfg.rival_factor * int(st.C[H.C_EXP]), cfg.extra_expansions)
+                more = int(min(more, cfg.max_expansions + 1))
+                caps[o] = min(caps.get(o, cfg.max_expansions + 1), int(other.C[H.C_EXP]) + more)
+        if active and _time_up(cfg, t0):
+            if best is not None:
+                break
+            raise NoPathError(_time_message(cfg, sum(int(x.C[H.C_EXP]) for x in states.values())))
+    if best is None:
+        raise NoPathError("no manoeuvre to any goal; " + "; ".join(errors))
+    total = sum(int(x.C[H.C_EXP]) for x in states.values())
+    return replace(best, expansions=total, seconds=time.perf_counter() - t0)
+
+
+def _setup(s, goals, goff, fterms, checker, car, cfg, use_field) -> _State:
+    """The arrays of one search from ``s`` to ``goals``, its start node on the heap."""
+    lo, n = _window(s, goals, checker, cfg)
+    P, Q = _parameters(car, cfg, lo, n, use_field)
+    return _State(cfg, n, s, goals, goff, fterms[0], fterms[1], P, Q)
+
+
+def _advance(state: _State, checker: FootprintChecker, budget: int) -> int:
+    """Up to ``budget`` expansions (growing the arrays when the search asks); its status."""
+    search: Any = H.search_chunk
+    while True:
+        status = int(search(checker.occ, checker.edt, checker.geo, *state.arrays(), budget))
+        if status != H.GROW:
+            return status
+        state.grow()
+
+
+def _time_up(cfg: SearchConfig, t0: float) -> bool:
+    return cfg.max_seconds is not None and time.perf_counter() - t0 > cfg.max_seconds
+
+
+def _time_message(cfg: SearchConfig, expansions: int) -> str:
+    return (
+        f"time limit: no manoeuvre within max_seconds={cfg.max_seconds} s "
+        f"({expansions} expansions); raise the limit or check the goal"
+    )
+
+
+def _failure(state: _State, status: int, cfg: SearchConfig) -> str:
+    reason = "expansions exhausted" if status == H.EXHAUSTED else "expansion limit"
+    return (
+        f"{reason}: no manoeuvre found after {int(state.C[H.C_EXP])} expansions "
+        f"(max_expansions={cfg.max_expansions}); the goal cannot be reached by this car "
+        "within the search window, or needs a larger limit"
+    )
 
 
 def _run(state: _State, checker: FootprintChecker, cfg: SearchConfig, t0: float) -> None:
-    """Run the compiled search in chunks until it ends; NoPathError when nothing was found."""
-    occ, edt, geo = checker.occ, checker.edt, checker.geo
-    status = H.RUNNING
-    search: Any = H.search_chunk
-    while status in (H.RUNNING, H.GROW):
-        if status == H.GROW:
-            state.grow()
-        status = search(occ, edt, geo, *state.arrays(), _CHUNK)
-        if status == H.RUNNING and cfg.max_seconds is not None:
-            if time.perf_counter() - t0 > cfg.max_seconds:
-                if state.inc_i[0] >= 0:
-                    break
-                raise NoPathError(
-                    f"time limit: no manoeuvre within max_seconds={cfg.max_seconds} s "
-                    f"({int(state.C[H.C_EXP])} expansions); raise the limit or check the goal"
-                )
+    """Run one search in chunks until it ends; NoPathError when nothing was found."""
+    while True:
+        status = _advance(state, checker, _CHUNK)
+        if status != H.RUNNING:
+            break
+        if _time_up(cfg, t0):
+            if state.inc_i[0] >= 0:
+                return
+            raise NoPathError(_time_message(cfg, int(state.C[H.C_EXP])))
     if state.inc_i[0] < 0:
-        reason = "expansions exhausted" if status == H.EXHAUSTED else "expansion limit"
-        raise NoPathError(
-            f"{reason}: no manoeuvre found after {int(state.C[H.C_EXP])} expansions "
-            f"(max_expansions={cfg.max_expansions}); the goal cannot be reached by this car "
-            "within the search window, or needs a larger limit"
-        )
+        raise NoPathError(_failure(state, status, cfg))
 
 
 class _State:
