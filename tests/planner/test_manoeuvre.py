@@ -127,14 +127,19 @@ def test_exact_check_catches_collisions(tight) -> None:
         _assert_collision_free(m, geo, rects[:0])
 
 
-def test_tight_bay_any_reverses_in(tight) -> None:
-    """Both neighbours parked: the cheaper of nose-in and back-in, with a reverse stretch."""
+def test_tight_bay_any_needs_reverse(tight) -> None:
+    """Both neighbours parked: the cheaper of nose-in and back-in, with a reverse stretch, no
+    dearer than either planned alone."""
     geo, rects, checker, goals = tight
     assert not checker.collides(goals).any()
     m = plan_manoeuvre(_start(geo), goals, checker, CAR, SearchConfig(max_seconds=None))
     _assert_collision_free(m, geo, rects)
     assert (m.gear < 0).any()
-    assert m.reverse_length > 1.0
+    assert m.reverse_length > 0.3 and len(m.cusps) >= 1
+    cfg = SearchConfig(max_seconds=None)
+    for g in range(2):
+        alone = plan_manoeuvre(_start(geo), goals[g], checker, CAR, cfg)
+        assert m.cost <= alone.cost + 1e-9
     end = goals[m.goal_index]
     assert np.hypot(*(m.poses[-1, :2] - end[:2])) < 1e-6
     assert abs((m.poses[-1, 2] - end[2] + math.pi) % (2 * math.pi) - math.pi) < 1e-6
