@@ -9,7 +9,7 @@ from control.fuzzy import FuzzyAvoider
 from control.mamdani import MamdaniEngine
 from control.nn import NNTracker
 from control.pursuit import PurePursuit, TrackerConfig
-from control.sonar import SonarConfig, sonar_scan
+from control.sonar import SonarConfig, rear_range, sonar_scan
 from control.supervisor import Decision, Situation, Supervisor, SupervisorConfig
 from control.types import Command, VehicleParams, VehicleState
 from control.vehicle import footprint, front_point, step_vehicle
@@ -28,6 +28,7 @@ __all__ += [
     "NNTracker",
     "PurePursuit",
     "SonarConfig",
+    "rear_range",
     "TrackerConfig",
     "footprint",
     "front_point",

@@ -37,7 +37,7 @@ from control.pursuit import (
 )
 from control.types import VehicleParams
 
-__all__ = ["FEATURE_NAMES", "NNTracker", "features"]
+__all__ = ["FEATURE_NAMES", "LEGACY_FEATURE_NAMES", "NNTracker", "features"]
 
 FloatArray = NDArray[np.float64]
 
@@ -59,7 +59,11 @@ FEATURE_NAMES: tuple[str, ...] = (
     "sqrt(d_left/12)",
     *(f"look{o:g}_{ax}" for o in LOOKAHEAD_OFFSETS for ax in ("x", "y")),
     *(f"curv{o:g}*r_min" for o in CURVATURE_OFFSETS),
+    "gear",
+    "manoeuvre",
 )
+#: the features of the first, forward-only weights: without ``gear`` and ``manoeuvre``
+LEGACY_FEATURE_NAMES: tuple[str, ...] = FEATURE_NAMES[:-2]
 
 
 def features(
@@ -71,8 +75,16 @@ def features(
     v: FloatArray,
     steer: FloatArray,
     params: VehicleParams,
+    gear: FloatArray | None = None,
+    manoeuvre: NDArray[np.bool_] | None = None,
 ) -> FloatArray:
-    """Feature matrix ``(N, len(FEATURE_NAMES))`` for the batch of cars and paths."""
+    """Feature matrix ``(N, len(FEATURE_NAMES))`` for the batch of cars and paths.
+
+    Everything in the travel frame (:func:`control.pursuit.to_travel_frame`), so a reverse
+    segment looks like a forward one; ``gear`` (+1/-1, default +1) tells the network which it is
+    (the speed regime differs), ``manoeuvre`` (1 for marks with gears, default 0) whether the
+    expert tracks it as a manoeuvre (see :func:`control.pursuit.expert_command`).
+    """
     n = len(x)
     out = np.empty((n, len(FEATURE_NAMES)))
     out[:, 0] = _clip(ts.cross, -4.0, 4.0) / 2.0
@@ -91,7 +103,9 @@ def features(
     out[:, 7 : 7 + 2 * k : 2] = lx / LOOK_SCALE
     out[:, 8 : 8 + 2 * k : 2] = ly / LOOK_SCALE
     curv = wrap_angle(hd[:, k : k + c] - hd[:, k + c :]) / (2 * CURV_HALF)
-    out[:, 7 + 2 * k :] = _clip(curv * params.min_turning_radius, -3.0, 3.0)
+    out[:, 7 + 2 * k : 7 + 2 * k + c] = _clip(curv * params.min_turning_radius, -3.0, 3.0)
+    out[:, -2] = 1.0 if gear is None else gear
+    out[:, -1] = 0.0 if manoeuvre is None else manoeuvre
     return out
 
 
@@ -130,10 +144,12 @@ def _layers_from_state_dict(state: dict[str, Any]) -> list[tuple[FloatArray, Flo
     for (w0, _), (w1, _) in zip(layers, layers[1:], strict=False):
         if w1.shape[1] != w0.shape[0]:
             raise ControlError("weights file has layers of mismatching sizes; retrain the tracker")
-    if layers[0][0].shape[1] != len(FEATURE_NAMES) or layers[-1][0].shape[0] != 2:
+    n_in = layers[0][0].shape[1]
+    if n_in not in (len(FEATURE_NAMES), len(LEGACY_FEATURE_NAMES)) or layers[-1][0].shape[0] != 2:
         raise ControlError(
-            f"weights expect {layers[0][0].shape[1]} inputs / {layers[-1][0].shape[0]} outputs, "
-            f"this code uses {len(FEATURE_NAMES)} / 2; retrain with `parkcosim train-nn`"
+            f"weights expect {n_in} inputs / {layers[-1][0].shape[0]} outputs, "
+            f"this code uses {len(FEATURE_NAMES)} (or {len(LEGACY_FEATURE_NAMES)} without gear and "
+            "manoeuvre) / 2; retrain with `parkcosim train-nn`"
         )
     return layers
 
@@ -181,6 +197,8 @@ class NNTracker(MarkTracker):
         super().__init__(config, params)
         self.layers = [(np.asarray(w, float), np.asarray(b, float)) for w, b in layers]
         self.meta = meta or {}
+        # weights of the first, forward-only training take the features without ``gear``
+        self.n_inputs = int(self.layers[0][0].shape[1])
 
     @classmethod
     def load(cls, weights: Path | str, params: VehicleParams | None = None) -> NNTracker:
@@ -198,20 +216,24 @@ class NNTracker(MarkTracker):
         return cls._from_meta(layers, meta, params)
 
     @classmethod
-    def load_default(cls, params: VehicleParams | None = None) -> NNTracker:
-        """Load the weights shipped in the package (``control/data/tracker.npz``, the arrays of
-        ``tracker.pt``, so that no torch import is needed), offline."""
+    def load_default(cls, params: VehicleParams | None = None, name: str = "tracker") -> NNTracker:
+        """Load the weights shipped in the package (``control/data/<name>.npz``, the arrays of
+        ``<name>.pt``, so that no torch import is needed), offline.
+
+        ``name="tracker_gear"`` loads the weights trained with reverse segments while they are
+        not yet the default.
+        """
         base = importlib.resources.files("control").joinpath("data")
-        js = base.joinpath("tracker.json")
-        for name in ("tracker.npz", "tracker.pt"):
-            weights = base.joinpath(name)
+        js = base.joinpath(f"{name}.json")
+        for file in (f"{name}.npz", f"{name}.pt"):
+            weights = base.joinpath(file)
             if weights.is_file() and js.is_file():
                 layers, meta = _load_bytes(
-                    weights.read_bytes(), js.read_text(), f"control/data/{name}"
+                    weights.read_bytes(), js.read_text(), f"control/data/{file}"
                 )
                 return cls._from_meta(layers, meta, params)
         raise ControlError(
-            "the shipped tracker weights control/data/tracker.npz (or .pt) and .json are missing "
+            f"the shipped tracker weights control/data/{name}.npz (or .pt) and .json are missing "
             "from the installation; reinstall parkcosim or run `parkcosim train-nn`"
         )
 
@@ -225,14 +247,28 @@ class NNTracker(MarkTracker):
             raise ControlError(
                 "tracker JSON lacks a valid 'tracker_config' object; retrain the tracker"
             ) from exc
-        if meta.get("features") is not None and tuple(meta["features"]) != FEATURE_NAMES:
+        names = meta.get("features")
+        legacy = layers[0][0].shape[1] == len(LEGACY_FEATURE_NAMES)
+        expected = LEGACY_FEATURE_NAMES if legacy else FEATURE_NAMES
+        if names is not None and tuple(names) != expected:
             raise ControlError(
                 "tracker weights were trained on other features than this code computes; retrain"
             )
         return cls(layers, cfg, params, meta)
 
+    @property
+    def uses_gear(self) -> bool:
+        """True when the weights take the ``gear`` and ``manoeuvre`` features (trained with
+        reverse segments)."""
+        return self.n_inputs == len(FEATURE_NAMES)
+
     def predict(self, feats: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Batch inference: ``(steer [rad], accel [m/s^2])`` clipped to the vehicle limits."""
+        """Batch inference: ``(steer [rad], accel [m/s^2])`` clipped to the vehicle limits.
+
+        ``feats`` has the columns of :data:`FEATURE_NAMES` (legacy weights use all but the last).
+        """
+        if feats.shape[1] != self.n_inputs:
+            feats = np.ascontiguousarray(feats[:, : self.n_inputs])
         out = mlp_forward(self.layers, feats)
         p = self.params
         steer = _clip(out[:, 0] * p.max_steer, -p.max_steer, p.max_steer)
@@ -241,9 +277,9 @@ class NNTracker(MarkTracker):
 
     def _policy(
         self, paths: PathBatch, ts: TrackState, x: FloatArray, y: FloatArray, psi: FloatArray,
-        v: FloatArray, steer: FloatArray,
+        v: FloatArray, steer: FloatArray, gear: FloatArray, manoeuvre: NDArray[np.bool_] | None,
     ) -> tuple[float, float]:  # fmt: skip
-        f = features(paths, ts, x, y, psi, v, steer, self.params)
+        f = features(paths, ts, x, y, psi, v, steer, self.params, gear, manoeuvre)
         st, ac = self.predict(f)
         out_steer, out_accel = float(st[0]), float(ac[0])
         if not (math.isfinite(out_steer) and math.isfinite(out_accel)):

@@ -19,7 +19,9 @@ from numpy.typing import ArrayLike, NDArray
 from control.errors import ControlError
 from control.types import VehicleParams, VehicleState
 
-__all__ = ["SonarConfig", "sonar_scan"]
+__all__ = ["REAR_HALF_WIDTH", "SonarConfig", "rear_range", "sonar_scan"]
+
+REAR_HALF_WIDTH = math.pi / 4  # [rad] beams this close to straight back count as rear beams
 
 FloatArray = NDArray[np.float64]
 
@@ -142,3 +144,22 @@ def sonar_scan(
     if config.dropout > 0 and rng is not None:
         ranges = np.where(rng.random(ranges.shape) < config.dropout, config.max_range, ranges)
     return ranges
+
+
+def rear_range(
+    ranges: ArrayLike, beam_angles: ArrayLike, half_width: float = REAR_HALF_WIDTH
+) -> float:
+    """Smallest range [m] of the beams facing backwards (within ``half_width`` [rad] of
+    straight back; with the default 12 beams: 150, 180 and -150 degrees); ``inf`` if none.
+
+    What the supervisor watches while reversing (``Situation.rear_range``).
+    """
+    r = np.asarray(ranges, dtype=float)
+    a = np.asarray(beam_angles, dtype=float)
+    if r.shape != a.shape or r.ndim != 1:
+        raise ControlError(
+            f"ranges {r.shape} and beam_angles {a.shape} must be 1-d arrays of the same length"
+        )
+    off = np.abs((a + 2 * np.pi) % (2 * np.pi) - np.pi)  # angle away from straight back [rad]
+    rear = off <= half_width + 1e-9
+    return float(r[rear].min()) if rear.any() else math.inf

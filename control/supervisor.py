@@ -17,6 +17,23 @@ Two policies, chosen by :class:`SupervisorConfig`:
   then rate-limited (steer rate, jerk).
 
 Each step returns a :class:`Decision` whose ``reason`` is one of :data:`REASONS`.
+
+Reversing and cusps (both policies). The fuzzy avoider looks and steers forward, so it is not
+engaged while ``Situation.gear == -1`` (reversing) or ``Situation.at_cusp`` (braking for, or
+standing at, a cusp before the gear changes). There the avoider is *stop-and-wait*: when a moving
+car is predicted in conflict with the path (``conflict``), or, in reverse, the nearest rear sonar
+range (``rear_range``: the beams facing backwards, cars only, see
+:func:`control.sonar.rear_range`) is below ``reverse_stop_range``, the output is the NN's wheel
+angle with a full brake (``-wait_decel``; a negative ``accel`` brakes in either gear), mode
+``"FC"`` (blend 1) and reason ``"conflict"`` or ``"rear_close"``. ``"paper"`` drives on as soon as
+neither holds; ``"smooth"`` waits (reason ``"wait"``) until no conflict was predicted for
+``conflict_clear_time`` and the rear range is above ``reverse_resume_range`` (hysteresis). Otherwise
+the NN (tracker) drives alone, mode ``"NN"``, reason ``"clear"``: no blending. When the gear
+changes, any forward avoidance or blend is cut: the output is the pure NN command (or the stop),
+and forward switching starts afresh from NN (its dwell timer starting at the change). The
+smooth policy keeps its steer-rate limit in reverse, but its jerk limit does not delay a stop.
+With ``gear=+1`` and ``at_cusp=False`` (the defaults) both policies behave exactly as described
+above, as before gears existed.
 """
 
 from __future__ import annotations
@@ -42,6 +59,8 @@ REASONS = (
     "dwell",  # smooth: minimum dwell time in the current mode not yet over
     "blend_in",  # smooth: blending NN -> FC
     "blend_out",  # smooth: blending FC -> NN
+    "rear_close",  # reversing: a rear sonar range below reverse_stop_range, stop
+    "wait",  # reversing / at a cusp (smooth): stopped until the conflict / rear range has cleared
 )
 _EPS = 1e-9  # [s] tolerance for dwell comparisons of accumulated float times
 
@@ -53,7 +72,10 @@ class Situation:
     ``conflict``: a moving obstacle intersects the planned path ahead (see
     :func:`control.predict_path_conflict`); ``nearest_range`` [m]: minimum sonar range (``inf``
     allowed when nothing is seen); ``marks_in_reach``: the next orientation mark is reachable;
-    ``cross_track_error`` [m]: distance from the planned path.
+    ``cross_track_error`` [m]: distance from the planned path; ``gear``: the tracker's gear
+    (+1 forward, -1 reverse, ``tracker.gear``); ``at_cusp``: the tracker is braking for, or
+    standing at, a cusp (``tracker.stopping_for_cusp``); ``rear_range`` [m]: minimum of the
+    backward-facing sonar beams on cars (``inf`` when nothing is seen; used only in reverse).
     """
 
     t: float
@@ -61,6 +83,9 @@ class Situation:
     nearest_range: float
     marks_in_reach: bool
     cross_track_error: float
+    gear: int = 1
+    at_cusp: bool = False
+    rear_range: float = math.inf
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.t):
@@ -69,6 +94,13 @@ class Situation:
             raise ControlError(
                 f"Situation.nearest_range must be >= 0 [m] (inf when nothing is seen), got "
                 f"{self.nearest_range!r}"
+            )
+        if self.gear not in (1, -1):
+            raise ControlError(f"Situation.gear must be +1 or -1, got {self.gear!r}")
+        if math.isnan(self.rear_range) or self.rear_range < 0:
+            raise ControlError(
+                f"Situation.rear_range must be >= 0 [m] (inf when nothing is seen), got "
+                f"{self.rear_range!r}"
             )
         if not math.isfinite(self.cross_track_error):
             raise ControlError(
@@ -112,13 +144,26 @@ class SupervisorConfig:
     blend_time: float = 0.5  # [s] smooth: duration of the linear blend (0: hard switch)
     max_steer_rate: float = 1.0  # [rad/s] smooth: rate limit on the output steer
     max_jerk: float = 10.0  # [m/s^3] smooth: rate limit on the output acceleration
+    # reversing: stop below this rear range; 0.5 m is the gap between cars parked back to back
+    # in 5 m bays, so backing into a bay towards a parked car is no reason to stop
+    reverse_stop_range: float = 0.3  # [m]
+    reverse_resume_range: float = 0.45  # [m] smooth: drive on only above this rear range
+    wait_decel: float = 4.0  # [m/s^2] braking while waiting (a positive number)
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
             raise ControlError(
                 f"SupervisorConfig.policy must be one of {POLICIES}, got {self.policy!r}"
             )
-        for name in ("too_close_range", "emergency_range", "exit_range", "exit_cross_track"):
+        for name in (
+            "too_close_range",
+            "emergency_range",
+            "exit_range",
+            "exit_cross_track",
+            "reverse_stop_range",
+            "reverse_resume_range",
+            "wait_decel",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ControlError(f"SupervisorConfig.{name} must be > 0 [m], got {value!r}")
@@ -132,6 +177,11 @@ class SupervisorConfig:
                 raise ControlError(
                     f"SupervisorConfig.{name} must be > 0 [{unit}] (inf disables it), got {value!r}"
                 )
+        if self.reverse_resume_range < self.reverse_stop_range:
+            raise ControlError(
+                f"SupervisorConfig: reverse_resume_range ({self.reverse_resume_range} m) must be "
+                f">= reverse_stop_range ({self.reverse_stop_range} m)"
+            )
         if self.emergency_range >= self.exit_range:
             raise ControlError(
                 f"SupervisorConfig: emergency_range ({self.emergency_range} m) must be below "
@@ -153,6 +203,8 @@ class Supervisor:
         self._blend = 0.0
         self._last: Command | None = None
         self._last_conflict = -math.inf  # [s] time of the latest predicted conflict (smooth)
+        self._gear = 1  # the gear of the previous step
+        self._waiting = False  # reversing / at a cusp: stopped for a hazard (smooth: until clear)
 
     @property
     def target(self) -> str:
@@ -165,6 +217,11 @@ class Supervisor:
         """The command to apply for this step and why; ``dt`` [s] is the controller period."""
         if not (math.isfinite(dt) and dt > 0):
             raise ControlError(f"Supervisor.step: dt must be > 0 [s], got {dt!r}")
+        gear_changed = situation.gear != self._gear
+        self._gear = situation.gear
+        if situation.gear < 0 or situation.at_cusp or gear_changed:
+            return self._reverse(situation, nn_cmd, dt)
+        self._waiting = False
         if self.config.policy == "paper":
             return self._paper(situation, nn_cmd, fc_cmd)
         return self._smooth(situation, nn_cmd, fc_cmd, dt)
@@ -198,6 +255,47 @@ class Supervisor:
         cmd = fc if fc_on else nn
         self._last = cmd
         return cmd, Decision(mode=self._target, blend=self._blend, reason=reason)
+
+    def _reverse(self, s: Situation, nn: Command, dt: float) -> tuple[Command, Decision]:
+        # Reversing or at a cusp: the NN alone, or stop-and-wait (see the module docstring).
+        c = self.config
+        if s.conflict:
+            self._last_conflict = s.t
+        if s.conflict:
+            reason = "conflict"
+        elif s.gear < 0 and s.rear_range < c.reverse_stop_range:
+            reason = "rear_close"
+        elif (
+            c.policy == "smooth"
+            and self._waiting
+            and (
+                s.t - self._last_conflict < c.conflict_clear_time - _EPS
+                or (s.gear < 0 and s.rear_range <= c.reverse_resume_range)
+            )
+        ):
+            reason = "wait"
+        else:
+            reason = "clear"
+        self._waiting = reason != "clear"
+        # forward avoidance and blending end here; forward switching restarts from NN
+        self._target, self._blend, self._switch_time = "NN", 0.0, s.t
+        if self._waiting:
+            cmd = Command(steer=nn.steer, accel=-c.wait_decel)
+        else:
+            cmd = nn
+        if c.policy == "smooth" and self._last is not None:
+            ds, da = c.max_steer_rate * dt, c.max_jerk * dt
+            steer = min(max(cmd.steer, self._last.steer - ds), self._last.steer + ds)
+            accel = (
+                cmd.accel
+                if self._waiting
+                else min(max(cmd.accel, self._last.accel - da), self._last.accel + da)
+            )
+            cmd = Command(steer=steer, accel=accel)
+        self._last = cmd
+        if self._waiting:
+            return cmd, Decision(mode="FC", blend=1.0, reason=reason)
+        return cmd, Decision(mode="NN", blend=0.0, reason=reason)
 
     def _switch(self, target: str, t: float) -> None:
         self._target = target

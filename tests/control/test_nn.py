@@ -44,7 +44,7 @@ def test_load_default_needs_no_network(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(socket, "create_connection", no_network)
     monkeypatch.setattr(socket, "getaddrinfo", no_network)
     tr = NNTracker.load_default()
-    assert tr.layers[0][0].shape[1] == len(FEATURE_NAMES)
+    assert tr.layers[0][0].shape[1] == tr.n_inputs == len(FEATURE_NAMES) and tr.uses_gear
     assert tr.layers[-1][0].shape[0] == 2
     assert tr.meta["features"] == list(FEATURE_NAMES)
     assert "train_config" in tr.meta and "metrics" in tr.meta
@@ -190,7 +190,15 @@ def test_features_invariant_to_rigid_motion() -> None:
 
 def test_tiny_training_is_deterministic(tmp_path: Path) -> None:
     cfg = TrainConfig(
-        n_paths=4, rounds=1, epochs_first=1, epochs_per_round=1, max_steps=120, n_eval=0
+        n_paths=4,
+        n_forward_manoeuvre=1,
+        n_reverse=2,
+        n_short_forward=1,
+        rounds=1,
+        epochs_first=1,
+        epochs_per_round=1,
+        max_steps=120,
+        n_eval=0,
     )
     a = train(cfg, seed=3, out=tmp_path / "a.pt", progress=False)
     b = train(cfg, seed=3, out=None, progress=False)
