@@ -176,12 +176,13 @@ class Field:
         fixed point to the same tolerance (the stopping rule is the same: largest residual below
         ``tol``, strict descent verified and peeled where it fails). That one car changes V far
         away by large factors does not matter: nothing is kept that is not re-verified. Other
-        methods solve afresh. Measured (``python bench/planner.py --refresh``): on e2's grid at
-        0.1 m after the leaving car moved 0.1 to 1 m, 10 V iterations against 16, 35 ms against
-        55 ms for a fresh solve (1.5 to 1.7 x, this shared 2-core machine under load), V within
-        5e-13 of the fresh solve; on dense lots, where the peeling rounds dominate and are solved
-        again, about as fast as a fresh solve (0.9 to 1.2 x). Raises PlannerError for another
-        raster, NoPathError if the goal cell is now occupied.
+        methods solve afresh. Measured (``python bench/planner.py --refresh``, this shared 2-core
+        machine under a load of 3 to 4): on e2's grid at 0.1 m, the leaving car backing out
+        0.1 m per period and each period refreshed from the last, 22 to 34 ms per refresh (mean)
+        against 36 to 53 ms for a fresh solve (1.4 to 1.6 x; 10 V iterations against 16), V
+        within 7e-13 of the fresh solve; on dense lots, where the peeling rounds dominate and
+        are solved again, about as fast as a fresh solve (1.0 to 1.3 x). Raises PlannerError for
+        another raster, NoPathError if the goal cell is now occupied.
         """
         if not isinstance(grid, OccupancyGrid):
             raise PlannerError(f"grid must be an OccupancyGrid, got {type(grid).__name__}")
