@@ -5,13 +5,9 @@ multigrid-preconditioned conjugate gradients to an absolute residual below ``tol
 region where V is below a floor solved again as its own Dirichlet problem scaled to 1, until every
 cell has a strictly lower 4-neighbour in W = -log V. What differs:
 
-- residual and restriction are fused (one pass less per V-cycle level), and each level's sweeps
-  are one compiled call (the coarsest level's 2 x 4 x max(shape) sweeps cost more in dispatch
-  than in arithmetic: about 0.4 ms per V-cycle);
-- every kernel runs over the runs of unknown cells of each row (of the coarse grid for the
-  restriction), never
-  visiting fixed cells (70 % of e2's grid, where a sweep spent about 40 % of its time on them);
-  the arithmetic and its order are those of the cell-by-cell kernels, bit for bit;
+- residual and restriction are fused (one pass less per V-cycle level); like the default since
+  issue 11, every kernel runs over each row's runs of unknown cells (never visiting the fixed
+  ones, 70 % of e2's grid) and each level's sweeps are one compiled call;
 - the two "continue the V solve to tol / 100, tol / 1e4" rounds are skipped where they do not
   help: when over 5 % of the cells are defective and all of them lie below 1e3 tol (on the dense
   1000 x 600 lots 30 % are, and the extra iterations leave most of them to the peeling anyway;

@@ -182,7 +182,10 @@ class Multigrid:
     ``scale`` times the sum of the children, corrections prolonged piecewise constant (aggregation);
     red-black Gauss-Seidel smoothing before, black-red after: a symmetric preconditioner for
     conjugate gradients. need=3, scale=1 were the fastest on the car park (14 PCG iterations to a
-    residual of 1e-12 at 1000 x 600, against 32 for need=1, scale=0.7).
+    residual of 1e-12 at 1000 x 600, against 32 for need=1, scale=0.7). The kernels visit only
+    each row's runs of unknown cells, and each level's sweeps are one compiled call: the same
+    arithmetic in the same order as cell by cell (the field is bit for bit that of commit
+    0343bf1), 1.6 to 2 x faster on the dense lots (``bench/planner.py --dense``).
     """
 
     def __init__(
