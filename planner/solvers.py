@@ -185,7 +185,7 @@ class Multigrid:
     residual of 1e-12 at 1000 x 600, against 32 for need=1, scale=0.7). The kernels visit only
     each row's runs of unknown cells, and each level's sweeps are one compiled call: the same
     arithmetic in the same order as cell by cell (the field is bit for bit that of commit
-    0343bf1), 1.6 to 2 x faster on the dense lots (``bench/planner.py --dense``).
+    0343bf1), 1.2 to 2 x faster on the dense lots (``bench/planner.py --dense``, under load).
     """
 
     def __init__(
