@@ -12,9 +12,8 @@ from dataclasses import dataclass, field
 from control import SonarConfig, VehicleParams
 from cosim.errors import CosimError
 
-POLICIES = ("paper", "smooth")
+POLICIES = ("paper", "smooth", "replan")
 TRACKERS = ("nn", "pure-pursuit")
-OUTCOMES = ("reached_goal", "collision", "timeout")
 BACK_WALL = 0.2  # [m] thickness of the planner-only wall across the back of the goal bay
 
 
@@ -30,6 +29,11 @@ class RunConfig:
     resolution: float = 0.1  # [m] planner grid cell
     planner_method: str | None = None  # None: the planner's default
     safety_margin: float = 0.15  # [m] inflation beyond the ego's half-width (safety range)
+    # [m] clearance the manoeuvre planner keeps round the ego's rectangle (true obstacles)
+    manoeuvre_margin: float = 0.2
+    # share of the wheel's lock the planner may use: the tracker keeps the rest to correct errors
+    # (a route planned at full lock cannot be recovered once the car is off it)
+    plan_steer_share: float = 0.85
     mark_spacing: float = 2.0  # [m] between orientation marks
     horizon: float = 6.0  # [s] conflict prediction horizon
     mark_reach: float = 4.0  # [m] a mark farther than this is "lost" (paper's trigger)
@@ -42,6 +46,9 @@ class RunConfig:
     goal_position_tol: float = 0.5  # [m] body centre to bay centre
     goal_heading_tol: float = math.radians(10.0)  # [rad]
     goal_speed_tol: float = 0.05  # [m/s]
+    # a goal given as a pose (free areas, TPCAP) is checked tighter: rear-axle pose's body centre
+    pose_goal_position_tol: float = 0.3  # [m]
+    pose_goal_heading_tol: float = math.radians(5.0)  # [rad]
     warmup_max: float = 30.0  # [s]
     # a run ends early (outcome "timeout", summary "stalled": true) once the ego has stood still
     # (|v| <= goal_speed_tol) this long without reaching the goal; None: never
@@ -78,7 +85,7 @@ class RunConfig:
     def replans(self) -> bool:
         """Whether a hand-back from FC to NN replans (see ``replan_on_handback``)."""
         if self.replan_on_handback is None:
-            return self.policy == "smooth"
+            return self.policy in ("smooth", "replan")
         return self.replan_on_handback
 
     @property

@@ -10,7 +10,6 @@ from sumo_net.errors import NetBuildError, ScenarioError
 from sumo_net.geometry import (
     LotGeometry,
     analytic_geometry,
-    entry_manoeuvre,
     occupancy_grid,
     occupancy_mask,
     parked_footprints,
@@ -54,7 +53,6 @@ __all__ = [
     "analytic_geometry",
     "build",
     "builtin_scenario",
-    "entry_manoeuvre",
     "find_binary",
     "import_tpcap",
     "is_solvable",

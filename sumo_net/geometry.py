@@ -12,7 +12,7 @@ import numpy as np
 from scipy import ndimage
 
 from sumo_net.errors import ScenarioError
-from sumo_net.lot import EGO_LENGTH, EGO_REAR_OVERHANG, EGO_WIDTH, Bay, LotSpec
+from sumo_net.lot import EGO_LENGTH, EGO_WIDTH, Bay, LotSpec
 
 if TYPE_CHECKING:
     from planner import OccupancyGrid
@@ -149,6 +149,9 @@ def occupancy_mask(
     # on such a seam would read as a wall across the aisle. Close gaps narrower than one cell.
     drivable = ndimage.binary_closing(drivable, structure=np.ones((3, 3), bool), border_value=1)
     occupied = ~drivable
+    # netconvert's junction shapes can overhang the lot's outline at the gates; the outline is
+    # what bounds the cars (the co-simulation's collision check uses it), so it bounds the grid too
+    occupied |= ~rasterise((np.asarray(geometry.boundary, dtype=float),), shape, origin, resolution)
     if geometry.obstacles:
         occupied |= rasterise(geometry.obstacles, shape, origin, resolution)
     if obstacles is not None:
@@ -234,69 +237,3 @@ def analytic_geometry(spec: LotSpec, obstacles: Sequence[np.ndarray] = ()) -> Lo
         lot=spec,
         obstacles=(*lay.islands, *obstacles),
     )
-
-
-def _car_points(poses: np.ndarray, margin: float, step: float = 0.2) -> np.ndarray:
-    """Points (n*k, 2) sampling the rectangles of cars at rear-axle ``poses`` (n, 3)."""
-    half_l, half_w = EGO_LENGTH / 2 + margin, EGO_WIDTH / 2 + margin
-    lx = np.linspace(-half_l, half_l, int(math.ceil(2 * half_l / step)) + 1)
-    ly = np.linspace(-half_w, half_w, int(math.ceil(2 * half_w / step)) + 1)
-    gx, gy = np.meshgrid(lx, ly)
-    local = np.column_stack([gx.ravel(), gy.ravel()])
-    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-    ctr = poses[:, :2] + (EGO_LENGTH / 2 - EGO_REAR_OVERHANG) * np.column_stack([c, s])
-    px = ctr[:, None, 0] + c[:, None] * local[None, :, 0] - s[:, None] * local[None, :, 1]
-    py = ctr[:, None, 1] + s[:, None] * local[None, :, 0] + c[:, None] * local[None, :, 1]
-    return np.column_stack([px.ravel(), py.ravel()])
-
-
-def entry_manoeuvre(
-    geometry: LotGeometry,
-    bay_id: str,
-    obstacles: np.ndarray | None = None,
-    min_radius: float = 4.0,
-    margin: float = 0.1,
-) -> tuple[float, float, float] | None:
-    """A forward, nose-in way into ``bay_id`` for the 4.5 x 1.8 m ego, or None.
-
-    Tries: drive straight along the aisle (either direction), one arc of rear-axle radius
-    R >= ``min_radius`` [m] onto the bay heading, then straight for s0 [m] into the parked pose,
-    with the car rectangle grown by ``margin`` [m] kept inside the drivable area and off the
-    ``obstacles``. Returns ``(approach_heading [rad], R [m], s0 [m])`` of the first clear one.
-    """
-    bay = geometry.bay(bay_id)
-    res = 0.1  # [m]
-    occ, origin = occupancy_mask(geometry, res, obstacles, 0.0)
-    ny, nx = occ.shape
-    goal = bay.parked_pose()
-    h = goal.psi
-    hdir = np.array([math.cos(h), math.sin(h)])
-    for approach in (0.0, math.pi):
-        delta = (h - approach + math.pi) % (2 * math.pi) - math.pi
-        if abs(delta) > math.pi / 2 + 1e-6:
-            continue
-        sig = 1.0 if delta > 0 else -1.0
-        for radius in (min_radius, min_radius + 0.5, min_radius + 1.0, min_radius + 2.0):
-            for s0 in np.arange(0.0, 4.01, 0.5):
-                q = np.array([goal.x, goal.y]) - s0 * hdir
-                ctr = q + sig * radius * np.array([-math.sin(h), math.cos(h)])
-                phis = np.linspace(approach, approach + delta, max(int(abs(delta) / 0.03), 2))
-                arc = ctr - sig * radius * np.column_stack([-np.sin(phis), np.cos(phis)])
-                a_dir = np.array([math.cos(approach), math.sin(approach)])
-                back = arc[0] - np.outer(np.arange(4.0, 0.0, -0.25), a_dir)
-                fwd = q + np.outer(np.arange(0.0, s0 + 1e-9, 0.25), hdir)
-                poses = np.vstack(
-                    [
-                        np.column_stack([back, np.full(len(back), approach)]),
-                        np.column_stack([arc, phis]),
-                        np.column_stack([fwd, np.full(len(fwd), h)]),
-                        [[goal.x, goal.y, h]],
-                    ]
-                )
-                pts = _car_points(poses, margin)
-                i = np.floor((pts[:, 0] - origin[0]) / res).astype(int)
-                j = np.floor((pts[:, 1] - origin[1]) / res).astype(int)
-                ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-                if ok.all() and not occ[j, i].any():
-                    return approach, float(radius), float(s0)
-    return None

@@ -23,8 +23,8 @@ from cosim.runs.batch import make_specs, run_batch
 REPO = Path(__file__).resolve().parents[1]
 GOLDEN_FILE = REPO / "tests" / "golden" / "metrics.json"
 GOLDEN_SET: dict[str, Any] = {
-    "scenarios": ["e1", "e2", "random:1", "random:2"],
-    "policies": ["paper", "smooth"],
+    "scenarios": ["e1", "e2", "e3", "random:1", "random:2"],
+    "policies": ["paper", "smooth", "replan"],
     "seed": 0,
 }
 KEYS: tuple[str, ...] = ("outcome", *METRIC_DOCS)

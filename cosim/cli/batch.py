@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 
 import pandas as pd
 
+from cosim.config import POLICIES
 from cosim.errors import CosimError
 
 #: metrics shown by ``compare`` (the chattering ones first)
@@ -96,7 +97,7 @@ def _compare(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="parkcosim-compare-"))
     try:
-        specs = make_specs([args.scenario], ["paper", "smooth"], seed=args.seed)
+        specs = make_specs([args.scenario], list(POLICIES), seed=args.seed)
         report = run_batch(specs, out, workers=args.workers, progress=not args.quiet)
         if report.failures:
             raise CosimError("a run failed: " + "; ".join(report.failures))

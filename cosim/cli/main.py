@@ -16,6 +16,7 @@ import numpy as np
 
 from control import ControlError
 from cosim.cli import batch as cli_batch
+from cosim.config import POLICIES
 from cosim.errors import CosimError
 from planner import PlannerError
 from sumo_net import NetBuildError, ScenarioError
@@ -46,7 +47,7 @@ def _plan(args: argparse.Namespace) -> int:
     plan = make_plan(geometry, scenario, parked, config)
     grid, field, path, marks = plan.grid, plan.field, plan.path, plan.marks
     start = (scenario.ego_start.x, scenario.ego_start.y)
-    goal = (float(plan.goal[0]), float(plan.goal[1]))
+    goal = (float(plan.goals[0, 0]), float(plan.goals[0, 1]))
     figures = plots.plan_figures(
         out / "figures",
         geometry=geometry,
@@ -72,13 +73,30 @@ def _plan(args: argparse.Namespace) -> int:
         "field_path_length_m": float(
             np.linalg.norm(np.diff(plan.field_path, axis=0), axis=1).sum()
         ),
-        "planner_total_seconds": plan.seconds,  # field + descent + refinement
-        **plan.info,
+        "planner_total_seconds": plan.seconds,  # field + descent + route + manoeuvres
+        **plan.summary(),
+        "no_path": plan.failure,
         "figures": [str(p.relative_to(out)) for p in figures],
     }
     (out / "plan.json").write_text(json.dumps(info, indent=2) + "\n")
     np.savez(out / "plan.npz", path=path, marks=marks)
     print(json.dumps(info, indent=2))
+    return 0
+
+
+def _import_tpcap(args: argparse.Namespace) -> int:
+    from sumo_net import import_tpcap, save_scenario
+
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise CosimError(f"{out} exists: choose another --out, or pass --force to replace it")
+    scenario = import_tpcap(args.case)
+    save_scenario(scenario, out)
+    print(
+        f"{args.case} → {out}: {len(scenario.obstacles)} obstacles, start "
+        f"({scenario.ego_start.x:.2f}, {scenario.ego_start.y:.2f}) m, "
+        f"run it with 'parkcosim run {out} --out DIR'"
+    )
     return 0
 
 
@@ -167,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="e1, e2, random:SEED or a scenario .toml file")
     p.add_argument("--out", required=True, help="run folder (must be empty unless --force)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--policy", default="smooth", choices=("paper", "smooth"))
+    p.add_argument("--policy", default="smooth", choices=POLICIES)
     p.add_argument("--tracker", default="nn", choices=("nn", "pure-pursuit"))
     p.add_argument("--resolution", type=float, default=0.1, help="planner grid cell [m]")
     p.add_argument("--method", default=None, help="field solver (default: the planner's)")
@@ -175,6 +193,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--force", action="store_true", help="replace a non-empty --out")
     p.set_defaults(func=_run)
+
+    p = sub.add_parser("import-tpcap", help="write a scenario TOML from a TPCAP benchmark case")
+    p.add_argument("case", metavar="CASE.csv", help="a TPCAP case file")
+    p.add_argument("--out", required=True, help="the scenario file to write (.toml)")
+    p.add_argument("--force", action="store_true", help="replace an existing --out")
+    p.set_defaults(func=_import_tpcap)
 
     p = sub.add_parser("figures", help="redraw the figures of run folders (e.g. batch runs)")
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="folders written by 'run'")

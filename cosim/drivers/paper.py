@@ -7,6 +7,15 @@ lets the supervisor decide (``policy="paper"``: the paper's hard switch; ``"smoo
 hysteresis and blending). With ``smooth`` a hand-back from the avoider to the tracker descends the
 same field again from where the avoider left the car. Between controller periods the last command
 is held.
+
+The route is a car's (see :mod:`cosim.drivers.plan`): the field's path where the car fits, and
+manoeuvres with reverse stretches where it does not; the marks carry the gear, the tracker stops
+at each cusp before the gear changes, and while reversing the supervisor stops and waits for
+hazards instead of engaging the (forward-looking) avoider. Three things make the driver plan
+again from where the car stands: a hand-back from the avoider (``smooth``), a car that has run
+out of marks away from the goal (a correction: a short manoeuvre back into line), and a car that
+has stood still for ``TRAP_TIME`` without reaching the goal. Where no drivable route exists (at
+the start, or after ``MAX_CORRECTIONS``), it brakes and gives up: the run ends as ``no_path``.
 """
 
 from __future__ import annotations
@@ -20,6 +29,7 @@ import numpy as np
 
 from control import (
     Command,
+    ControlError,
     Decision,
     FuzzyAvoider,
     NNTracker,
@@ -27,23 +37,43 @@ from control import (
     Situation,
     Supervisor,
     SupervisorConfig,
+    VehicleParams,
+    footprint,
     predict_path_conflict,
+    rear_range,
 )
 from control.pursuit import MarkTracker
 from cosim.config import RunConfig
 from cosim.drivers.base import Action, DriverRecord
 from cosim.drivers.plan import Plan, make_plan
-from cosim.world.geometry import path_progress
+from cosim.drivers.refresh import FieldRefresher
+from cosim.world.adapter import rectangles
+from cosim.world.geometry import overlaps, path_progress, polygon_distances
 from cosim.world.observation import Context, Observation
 from cosim.world.sim import wrap
 
 LOOK_AHEAD_POINTS = 120  # path points (0.25 m apart: 30 m) checked for conflicts
 PROGRESS_WINDOW = 80  # path points searched for the ego's progress each step
+TRAP_TIME = 5.0  # [s] standing still this long, not at the goal and not waiting: plan again
+MAX_CORRECTIONS = 3  # new routes from a standstill before the driver gives up
+STOP_SPEED = 0.05  # [m/s] "standing still"
+GIVE_UP_BRAKE = 4.0  # [m/s^2]
+UNPLANNED_REACH = 15.0  # [m] standing cars this close that are not parked join a trap's new plan
+UNPLANNED_GROW = 0.6  # [m] such a car's rectangle is grown by this on every side
+BLOCK_LOOK = 12.0  # [m] of route ahead checked for cars that are not in the plan
+BLOCK_GROW = 0.3  # [m] they are grown by this for that check
+CORRECT_NEAR = 2.0  # [m] out of marks this close to the goal: a correction out and in again
+BLOCK_CLEAR = 1.0  # [s] free of blockers before driving on
+BLOCK_WAIT = 3.0  # [s] standing behind a car that blocks the route, all still, before planning
+# round it
 
 
-def make_tracker(name: str) -> MarkTracker:
-    """The mark tracker by name: ``"nn"`` (shipped weights) or ``"pure-pursuit"``."""
-    return NNTracker.load_default() if name == "nn" else PurePursuit()
+def make_tracker(name: str, params: VehicleParams) -> MarkTracker:
+    """The mark tracker by name for the car ``params``: ``"nn"`` (shipped weights) or
+    ``"pure-pursuit"``."""
+    if name == "nn":
+        return NNTracker.load_default(params=params)
+    return PurePursuit(params=params)
 
 
 class PaperDriver:
@@ -70,18 +100,26 @@ class PaperDriver:
         self.config: RunConfig = config
         self.params = context.vehicle
         self.beam_angles = context.sonar.beam_angles
-        self.tracker = make_tracker(config.tracker)
+        self.tracker = make_tracker(config.tracker, context.vehicle)
         self.tracker.reset()
         self.avoider = FuzzyAvoider.default(max_speed=config.fc_max_speed)
         self.supervisor = Supervisor(
             SupervisorConfig(policy="paper" if config.policy == "paper" else "smooth")
         )
+        self.refresher = FieldRefresher(config) if config.policy == "replan" else None
         self.supervisor.reset()
         self.timers = {"planner": 0.0, "controllers": 0.0}
+        self.context = context
         self.plan = make_plan(context.geometry, context.scenario, context.parked, config)
+        self.base_field = self.plan.field  # the field of the parked cars alone
         self.timers["planner"] += self.plan.seconds
         self._progress = 0
         self._action = Action(Command(0.0, 0.0))  # replaced at the first controller tick
+        self._still_since: float | None = None
+        self._blocked_since: float | None = None
+        self._block_seen = -math.inf  # [s] when the route was last seen blocked
+        self.corrections = 0
+        self.give_up: str | None = self.plan.failure
 
     @property
     def path(self) -> np.ndarray:
@@ -103,11 +141,21 @@ class PaperDriver:
         """The command for this step: new at a controller tick, else the last one held."""
         t_c = time.perf_counter()
         s = obs.ego
+        if self.give_up is not None:  # nothing drivable: stand still and say so
+            self._action = Action(
+                Command(s.steer, -GIVE_UP_BRAKE), DriverRecord(reason="clear"), give_up=self.give_up
+            )
+            return self._action
         point = np.array([s.x, s.y])
         self._progress, cte = path_progress(self.path, point, self._progress, PROGRESS_WINDOW)
         last = self._action
         if obs.control_tick:
-            self._action = self._decide(obs, point, cte)
+            self._watch_standstill(obs)
+            if self.give_up is None and self._still_blocked(obs):
+                self._action = self._wait_for_blocker(obs, cte)
+            else:
+                self._blocked_since = None
+                self._action = self._decide(obs, point, cte)
         else:  # held between controller ticks; no conflict is predicted in these steps
             record = replace(last.record, cross_track_error=cte, conflict=False)
             self._action = replace(last, record=record)
@@ -116,7 +164,12 @@ class PaperDriver:
 
     def _decide(self, obs: Observation, point: np.ndarray, cte: float) -> Action:
         plan, s, cfg = self._plan, obs.ego, self.config
-        nn_cmd, mark_index, _done = self.tracker.command(s, plan.marks)
+        self._follow_traffic(obs)
+        try:
+            nn_cmd, mark_index, _done = self.tracker.command(s, plan.marks)
+        except ControlError as exc:  # marks the tracker cannot follow: a planner fault
+            raise ControlError(f"the tracker refused the planned marks: {exc}") from exc
+        gear = self.tracker.gear
         mark = plan.marks[min(mark_index, len(plan.marks) - 1)]
         rel = mark[:2] - point
         bearing = wrap(math.atan2(rel[1], rel[0]) - s.psi)
@@ -126,16 +179,133 @@ class PaperDriver:
         situation = Situation(
             t=obs.t,
             conflict=conflict,
-            nearest_range=float(obs.sonar_cars.min()),
+            nearest_range=self._nearest_hazard(obs, mark_index),
             marks_in_reach=in_reach,
             cross_track_error=cte,
+            gear=gear,
+            at_cusp=self.tracker.stopping_for_cusp,
+            rear_range=rear_range(obs.sonar_cars, self.beam_angles),
         )
         was = self.supervisor.target
         cmd, decision = self.supervisor.step(situation, nn_cmd, fc_cmd, cfg.control_period)
         if was == "FC" and self.supervisor.target == "NN" and cfg.replans:
-            self._replan(s.x, s.y)
+            self._replan(s.x, s.y, s.psi)
         record = _record(decision, mark_index, cte, conflict, nn_cmd, fc_cmd, fired)
-        return Action(cmd, record)
+        return Action(cmd, record, gear=gear)
+
+    def _follow_traffic(self, obs: Observation) -> None:
+        """Policy ``replan``: the field and route again with the cars that are not parked, while
+        the tracker drives the field's route (not in a manoeuvre, not while the avoider acts)."""
+        if self.refresher is None or self.supervisor.target != "NN":
+            return
+        flags = self._plan.current.in_manoeuvre
+        if flags[min(self.tracker.mark_index, len(flags) - 1)] or not self.refresher.due(obs):
+            return
+        t_p = time.perf_counter()
+        poses = self._plan.current.poses[self._progress :]
+        remaining = float(np.hypot(*np.diff(poses[:, :2], axis=0).T).sum())
+        if self.refresher.refresh(self._plan, self.base_field, obs, remaining):
+            self._progress = 0
+        spent = time.perf_counter() - t_p
+        self.timers["planner"] += spent
+        self.timers["controllers"] -= spent
+
+    def _still_blocked(self, obs: Observation) -> bool:
+        """The route is blocked (see :meth:`_route_blocked`), or was so less than
+        ``BLOCK_CLEAR`` ago (hysteresis: a car creeping across reads blocked and free in turn)."""
+        if self._route_blocked(obs):
+            self._block_seen = obs.t
+            return True
+        return obs.t - self._block_seen < BLOCK_CLEAR
+
+    def _route_blocked(self, obs: Observation) -> bool:
+        """Whether a car that is not parked (so not in the plan) now stands or drives across the
+        next ``BLOCK_LOOK`` metres of the route, checked with the ego's rectangle."""
+        cars = obs.others
+        unplanned = ~cars.parked
+        if not unplanned.any():
+            return False
+        route = self._plan.current
+        poses = route.poses[self._progress :]
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poses[:, :2], axis=0).T))])
+        ahead = poses[: int(np.searchsorted(s, BLOCK_LOOK)) + 1 : 2]
+        if not len(ahead):
+            return False
+        p, off = self.params, self.params.rear_to_centre
+        centres = ahead[:, :2] + off * np.column_stack([np.cos(ahead[:, 2]), np.sin(ahead[:, 2])])
+        bodies = rectangles(
+            centres, ahead[:, 2], np.full(len(ahead), p.length), np.full(len(ahead), p.width)
+        )
+        rects = cars.rects[unplanned]
+        others = rectangles(
+            rects.mean(axis=1),
+            cars.headings[unplanned],
+            cars.lengths[unplanned] + 2 * BLOCK_GROW,
+            cars.widths[unplanned] + 2 * BLOCK_GROW,
+        )
+        return any(overlaps(body, others).any() for body in bodies)
+
+    def _wait_for_blocker(self, obs: Observation, cte: float) -> Action:
+        """Brake for a car across the route and wait; once it and everything else has stood
+        still ``BLOCK_WAIT``, plan round it."""
+        s = obs.ego
+        if abs(s.v) > STOP_SPEED or obs.others.moving.any():
+            self._blocked_since = None  # still braking, or the blocker (or another car) moves
+        elif self._blocked_since is None:
+            self._blocked_since = obs.t
+        elif obs.t - self._blocked_since >= BLOCK_WAIT:  # everything stands: plan round it
+            self._blocked_since = None
+            self._replan_around(obs)
+        record = DriverRecord(
+            mode="FC", blend=1.0, reason="wait", mark_index=self.tracker.mark_index,
+            cross_track_error=cte, conflict=True,
+        )  # fmt: skip
+        return Action(Command(s.steer, -self.params.max_decel), record, gear=self.tracker.gear)
+
+    def _nearest_hazard(self, obs: Observation, mark_index: int) -> float:
+        """The supervisor's "nearest obstacle" [m]: the sonar's nearest car on the field's route
+        (where the paper's rule applies); in a manoeuvre (beyond the paper) only cars that are
+        not parked count, moving or not (it was planned against
+        the parked ones, with the car's rectangle: being close to them there is the plan, not a
+        hazard; a car that pulled out and stands in the aisle is not in the plan)."""
+        flags = self._plan.current.in_manoeuvre
+        if not flags[min(mark_index, len(flags) - 1)]:
+            return float(obs.sonar_cars.min())
+        cars = obs.others
+        unplanned = ~cars.parked
+        if not unplanned.any():
+            return math.inf
+        dist = polygon_distances(footprint(obs.ego, self.params), cars.rects[unplanned])
+        return float(max(dist.min(), 0.0))
+
+    def _watch_standstill(self, obs: Observation) -> None:
+        """Plan again from a standstill: out of marks away from the goal, or trapped (standing
+        still ``TRAP_TIME`` with no moving car in conflict, whichever controller acts)."""
+        s, cfg = obs.ego, self.config
+        at_goal = (
+            obs.position_error <= cfg.goal_position_tol
+            and obs.heading_error <= cfg.goal_heading_tol
+        )
+        waiting = self._action.record.conflict
+        if abs(s.v) > STOP_SPEED or at_goal or waiting:
+            self._still_since = None
+            return
+        if self._still_since is None:
+            self._still_since = obs.t
+        trapped = obs.t - self._still_since >= TRAP_TIME
+        if not (self.tracker.done or trapped):
+            return
+        self._still_since = None
+        self.corrections += 1
+        if self.corrections > MAX_CORRECTIONS:
+            self.give_up = (
+                f"still {obs.position_error:.2f} m and {math.degrees(obs.heading_error):.0f} deg "
+                f"off the goal after {MAX_CORRECTIONS} corrections"
+            )
+        elif not self._correct(obs):
+            self.give_up = "no drivable route from where the car stands"
+        else:
+            self.supervisor.reset()  # a new route: the tracker drives it from a standstill
 
     def _conflict(self, obs: Observation, point: np.ndarray) -> bool:
         """Whether a moving car (not one following the ego) gets onto the path ahead."""
@@ -161,27 +331,78 @@ class PaperDriver:
         )
         return bool(np.any(flags))
 
-    def _replan(self, x: float, y: float) -> None:
-        """The avoider left the path: descend the same field again from here."""
+    def _correct(self, obs: Observation) -> bool:
+        """Near the goal, out of marks: out and in again; elsewhere (trapped): a new plan."""
+        s = obs.ego
+        if self.tracker.done and obs.position_error < CORRECT_NEAR:
+            t_p = time.perf_counter()
+            ok = self._plan.correct((s.x, s.y, s.psi))
+            spent = time.perf_counter() - t_p
+            self.timers["planner"] += spent
+            self.timers["controllers"] -= spent
+            if ok:
+                self._progress = 0
+                self.tracker.reset()
+                return True
+        return self._replan_around(obs)
+
+    def _replan_around(self, obs: Observation) -> bool:
+        """From a standstill: a new plan that also knows the cars standing near the ego that are
+        not parked (a car that pulled out and waits in the aisle), or the same field again."""
+        cars, s = obs.others, obs.ego
+        near = np.hypot(*(cars.centres - [s.x, s.y]).T) < UNPLANNED_REACH
+        standing = ~cars.parked & ~cars.moving & near
+        if not standing.any():
+            return self._replan(s.x, s.y, s.psi)
         t_p = time.perf_counter()
-        if self._plan.replan((x, y)):
+        ctx = self.context
+        # a car that is not parked may move on: it is kept clear by UNPLANNED_GROW more (less
+        # where the ego already stands closer: it must be free to drive away)
+        gap = polygon_distances(footprint(s, self.params), cars.rects[standing])
+        grow = np.clip(gap - 0.1, 0.0, UNPLANNED_GROW)
+        grown = rectangles(
+            cars.centres[standing],
+            cars.headings[standing],
+            cars.lengths[standing] + 2 * grow,
+            cars.widths[standing] + 2 * grow,
+        )
+        solid = np.concatenate([ctx.parked, grown])
+        plan = make_plan(ctx.geometry, ctx.scenario, solid, self.config, start=(s.x, s.y, s.psi))
+        spent = time.perf_counter() - t_p
+        self.timers["planner"] += spent
+        self.timers["controllers"] -= spent
+        if plan.route is None:
+            return False
+        plan.seconds += self._plan.seconds
+        plan.replans = self._plan.replans + 1
+        self.plan = plan
+        self.base_field = plan.field
+        self._progress = 0
+        self.tracker.reset()
+        return True
+
+    def _replan(self, x: float, y: float, psi: float) -> bool:
+        """A new car route from this pose on the same field; False where none was found."""
+        t_p = time.perf_counter()
+        ok = self._plan.replan((x, y, psi))
+        if ok:
             self._progress = 0
+            self.tracker.reset()
         spent = time.perf_counter() - t_p
         self.timers["planner"] += spent
         self.timers["controllers"] -= spent  # counted once, as planner time
+        return ok
 
     def summary(self) -> dict[str, Any]:
         """Planner entries of the run summary."""
         plan = self._plan
+        route = plan.route
         return {
-            "planner_method": plan.field.method,
-            "planner_seconds": plan.seconds,
-            "planner_iterations": int(plan.field.iterations),
-            "replans": plan.replans,
-            "entry_manoeuvre": bool(plan.info.get("entry_manoeuvre", False)),
-            "entry_clearance_m": plan.info.get("entry_clearance_m"),
-            "path_length_m": float(np.linalg.norm(np.diff(plan.path, axis=0), axis=1).sum()),
-            "marks": len(plan.marks),
+            **plan.summary(),
+            "manoeuvre_seconds": route.manoeuvre_seconds if route is not None else 0.0,
+            "corrections": self.corrections,
+            "no_path_detail": self.give_up,
+            **(self.refresher.summary() if self.refresher is not None else {}),
         }
 
 

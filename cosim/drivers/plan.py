@@ -1,114 +1,310 @@
-"""The paper driver's plan: occupancy grid, harmonic field, the field's path, the drivable path and
-its orientation marks; replanning descends the same field again.
+"""The paper driver's plan: the lot made into grids, the harmonic field, and the car route on it.
+
+Two grids of the same lot: the *inflated* one (obstacles grown by the ego's half-width and the
+safety margin: the paper's safety range) carries the harmonic field, and the *true* one (no
+inflation) is what the car's rectangle is checked against. The route is the field's path where
+the car fits along it plus manoeuvres, forward and reverse, where it does not (see
+:mod:`planner.route`); the marks carry the gear.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from control import VehicleParams
 from cosim.config import RunConfig
-from cosim.drivers.pathing import PathRefiner
 from cosim.world.adapter import rectangles
-from planner import Field, OccupancyGrid, PlannerError, orientation_marks, solve_field
+from planner import (
+    Band,
+    CarRoute,
+    CarShape,
+    Field,
+    FootprintChecker,
+    NoPathError,
+    OccupancyGrid,
+    PlannerError,
+    RouteConfig,
+    RoutePlanner,
+    SearchConfig,
+    solve_field,
+)
 from sumo_net import Bay, LotGeometry, Scenario, occupancy_grid
 
 BACK_WALL = 0.2  # [m] thickness of the planner-only wall across the back of the goal bay
+GAP_BLOCK = 0.6  # [m] half-side of the squares closed where the route was too tight for the car
+PARK_MODES = {"forward": ("nose-in",), "reverse": ("back-in",), "any": ("nose-in", "back-in")}
+
+
+# (clearance margin [m], share of the steering lock) the route is planned with, in turn, after
+# the run's own (RunConfig.manoeuvre_margin, plan_steer_share) found nothing: closer to the
+# obstacles and nearer full lock, as a driver squeezes into a tight space
+FALLBACK_RUNGS = ((0.1, 0.9), (0.05, 0.95))
+
+
+def plan_rungs(config: RunConfig) -> tuple[tuple[float, float], ...]:
+    """The (margin, steer share) pairs tried in turn: the run's own, then the tighter ones."""
+    own = (config.manoeuvre_margin, config.plan_steer_share)
+    return (own, *(r for r in FALLBACK_RUNGS if r[0] < own[0] or r[1] > own[1]))
+
+
+def car_shape(config: RunConfig, steer_share: float | None = None) -> CarShape:
+    """The planner's view of the run's vehicle: its rectangle, and a steering limit of
+    ``steer_share`` (default ``plan_steer_share``) of the wheel's lock (the rest is the
+    tracker's to correct with)."""
+    p = config.vehicle
+    share = config.plan_steer_share if steer_share is None else steer_share
+    steer = share * p.max_steer  # [rad]
+    return CarShape(p.wheelbase, p.front_overhang, p.rear_overhang, p.width, steer)
 
 
 class Plan:
-    """The field of one run and the current path and marks descended from it."""
+    """The field of one run, the current car route on it, and what replanning did."""
 
     def __init__(
         self,
         grid: OccupancyGrid,
-        field: Field,
-        goal: np.ndarray,
-        heading: float,
-        refiner: PathRefiner,
-        mark_spacing: float,
+        obstacles: OccupancyGrid,
+        routers: Callable[[int], RoutePlanner],
+        rungs: int,
+        goals: np.ndarray,
+        goal_names: tuple[str, ...],
+        wheel_lock: float,
     ) -> None:
         self.grid = grid  # inflated by the ego's half-width and the safety margin
-        self.field = field  # planner field, solved once per run
-        self.goal = goal  # (2,) rear-axle target [m]
-        self.heading = heading  # [rad] goal heading (bay axis)
-        self.refiner = refiner
-        self.mark_spacing = mark_spacing  # [m]
+        self.obstacles = obstacles  # true obstacles: the car's rectangle is checked on it
+        self._routers = routers  # rung -> the route planner of that (margin, steer share)
+        self.rungs = rungs
+        self.rung = 0  # the rung the current route was planned on (never goes back up)
+        self.router = routers(0)
+        self.wheel_lock = wheel_lock  # [rad] the car's own steering limit
+        self.goals = goals  # (n, 3) rear-axle goal poses
+        self.goal_names = goal_names  # "nose-in" / "back-in", one per goal
+        self.failure: str | None = None  # why no route was found, if none was
         self.seconds = 0.0  # [s] planner wall time, replans included
         self.replans = 0
-        self.field_path = np.zeros((0, 2))  # (j, 2) the field's steepest-descent path [m]
-        self.path = np.zeros((0, 2))  # (k, 2) drivable path [m]
-        self.marks = np.zeros((0, 3))  # (m, 3) x, y [m], heading [rad]
-        self.info: dict[str, Any] = {}
+        self.route: CarRoute | None = None
         self.history: list[np.ndarray] = []  # every path this plan had, the first one first
 
-    def set_start(self, start: tuple[float, float]) -> None:
-        """Descend the field from ``start`` [m] and make the drivable path and marks from it."""
-        self.field_path = self.field.descend(start)
-        self.path, self.info = self.refiner(self.field_path)
-        self.marks = orientation_marks(self.path, spacing=self.mark_spacing)
-        self.marks[-1, 2] = self.heading
-        self.history.append(self.path)
+    @property
+    def field(self) -> Field:
+        """The harmonic field the route currently follows."""
+        return self.router.field
 
-    def replan(self, start: tuple[float, float]) -> bool:
-        """New path from ``start`` on the same field; False (path kept) where none descends, or
-        where the new one lost the drivable bay entry the current one has (too close to the bay
-        to turn in forward from there)."""
+    @property
+    def current(self) -> CarRoute:
+        """The current route (NoPathError where none was found)."""
+        if self.route is None:
+            raise NoPathError("no drivable route was found for this plan")
+        return self.route
+
+    @property
+    def path(self) -> np.ndarray:
+        """(k, 2) the route's rear-axle positions [m]."""
+        return self.current.path if self.route is not None else np.zeros((0, 2))
+
+    @property
+    def marks(self) -> np.ndarray:
+        """(m, 4) orientation marks x, y [m], heading [rad], gear."""
+        return self.current.marks if self.route is not None else np.zeros((0, 4))
+
+    @property
+    def field_path(self) -> np.ndarray:
+        """(j, 2) the field's own steepest-descent path [m] of the current route."""
+        return self.current.field_path if self.route is not None else np.zeros((0, 2))
+
+    def set_start(self, start: tuple[float, float, float]) -> None:
+        """Plan the route from ``start`` (x, y, psi); where no drivable one exists, ``route``
+        stays None and ``failure`` says why."""
         t0 = time.perf_counter()
         try:
-            field_path = self.field.descend(start)
-            path, info = self.refiner(field_path)
+            self.route = self._plan(start)
+            self.history.append(self.route.path)
+        except NoPathError as exc:
+            self.failure = str(exc)
+        finally:
+            self.seconds += time.perf_counter() - t0
+
+    def replan(self, start: tuple[float, float, float]) -> bool:
+        """A new route from ``start``; False (the route kept) where none is found."""
+        t0 = time.perf_counter()
+        try:
+            route = self._plan(start)
         except PlannerError:
             return False
         finally:
             self.seconds += time.perf_counter() - t0
-        if self.info.get("entry_manoeuvre") and not info.get("entry_manoeuvre"):
-            return False
-        self.field_path, self.path, self.info = field_path, path, info
-        self.marks = orientation_marks(path, spacing=self.mark_spacing)
-        self.marks[-1, 2] = self.heading
-        self.history.append(path)
+        self.route = route
+        self.history.append(route.path)
         self.replans += 1
         return True
 
+    def correct(self, start: tuple[float, float, float]) -> bool:
+        """A correction from a standstill near the goal: out along the car's axis and in again
+        (:meth:`planner.RoutePlanner.plan_out_and_in`); False (the route kept) where none."""
+        t0 = time.perf_counter()
+        try:
+            route = self.router.plan_out_and_in(start)
+        except PlannerError:
+            return False
+        finally:
+            self.seconds += time.perf_counter() - t0
+        self.route = route
+        self.history.append(route.path)
+        self.replans += 1
+        return True
 
-def goal_pose(bay: Bay, params: VehicleParams) -> tuple[np.ndarray, float]:
-    """Rear-axle target [m] and heading [rad] of the ego standing centred, nose-in, in ``bay``."""
-    pose = bay.parked_pose(params.length, params.rear_overhang)
-    return np.array([pose.x, pose.y]), pose.psi
+    def follow(
+        self, field: Field, start: tuple[float, float, float], max_length: float = math.inf
+    ) -> bool:
+        """The route again from ``start`` on ``field`` (the field refreshed with moving cars, on
+        the same raster); False (the route kept) where none is found or the new one is longer
+        than ``max_length`` [m] (a detour the long way round a car that will soon be gone)."""
+        old = self.router.field
+        self.router.field = field
+        try:
+            route = self.router.plan(start)
+        except PlannerError:
+            self.router.field = old
+            return False
+        if route.length > max_length:
+            self.router.field = old
+            return False
+        self.route = route
+        self.history.append(route.path)
+        return True
+
+    def _plan(self, start: tuple[float, float, float]) -> CarRoute:
+        """A route on the current rung, else on the tighter ones; the last rung's NoPathError."""
+        while True:
+            try:
+                return self.router.plan(start)
+            except NoPathError:
+                if self.rung + 1 >= self.rungs:
+                    raise
+                self.rung += 1
+                self.router = self._routers(self.rung)
+
+    def summary(self) -> dict[str, Any]:
+        """Planner entries of the run summary."""
+        r = self.route
+        return {
+            "planner_method": self.field.method,
+            "planner_seconds": self.seconds,
+            "planner_iterations": int(self.field.iterations),
+            "replans": self.replans,
+            "closed_gaps": self.router.closed_gaps,
+            "route_margin_m": self.router.checker.margin,
+            "route_steer_share": self.router.car.max_steer / self.wheel_lock,
+            "path_length_m": r.length if r is not None else 0.0,
+            "planned_cusps": r.cusps if r is not None else 0,
+            "planned_reverse_m": r.reverse_length if r is not None else 0.0,
+            "parked_as": self.goal_names[r.goal_index] if r is not None else None,
+            "marks": len(r.marks) if r is not None else 0,
+        }
+
+
+def back_wall(bay: Bay) -> np.ndarray:
+    """(1, 4, 2) a thin planner-only wall across the back of ``bay``: the field may not lead
+    through an empty bay behind it."""
+    back = 2.0 * np.asarray(bay.centre, dtype=float) - np.asarray(bay.entry, dtype=float)
+    back += (BACK_WALL / 2) * np.array([math.cos(bay.heading), math.sin(bay.heading)])
+    axis = np.array([-math.sin(bay.heading), math.cos(bay.heading)])
+    width = 2.0 * float(np.max(np.abs((bay.polygon - bay.centre) @ axis)))
+    return rectangles(back[None], np.array([bay.heading]), np.array([BACK_WALL]), np.array([width]))
+
+
+def goal_set(scenario: Scenario) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The goal poses (n, 3) [m, m, rad] the route may end at, and their names."""
+    poses = np.array([[g.x, g.y, g.psi] for g in scenario.goal_poses()])
+    names = PARK_MODES[scenario.park] if scenario.goal_bay is not None else ("pose",)
+    return poses, names
 
 
 def make_plan(
-    geometry: LotGeometry, scenario: Scenario, parked: np.ndarray, config: RunConfig
+    geometry: LotGeometry,
+    scenario: Scenario,
+    parked: np.ndarray,
+    config: RunConfig,
+    start: tuple[float, float, float] | None = None,
 ) -> Plan:
-    """Occupancy grid from the lot and the parked cars' rectangles, field, path and marks."""
+    """Grids from the area and the parked cars' rectangles, field, car route and marks, from
+    ``start`` (x, y, psi; default: the scenario's start).
+
+    The field's goal is the goal's body centre (a bay's centre). Where no drivable route exists
+    the plan has no route and says why (``Plan.failure``).
+    """
     t0 = time.perf_counter()
-    params = config.vehicle
-    bay = geometry.bay(scenario.goal_bay)
-    # the goal is entered nose-in from its own aisle: its back edge is closed for the planner, or
-    # the field may lead through an empty bay behind it and "park" the car facing the wrong way
-    back = 2.0 * np.asarray(bay.centre, dtype=float) - np.asarray(bay.entry, dtype=float)
-    back += (BACK_WALL / 2) * np.array([math.cos(bay.heading), math.sin(bay.heading)])
-    width = 2.0 * float(
-        np.max(np.abs((bay.polygon - bay.centre) @ [-math.sin(bay.heading), math.cos(bay.heading)]))
+    goals, names = goal_set(scenario)
+    off = config.vehicle.rear_to_centre  # [m]
+    goal = (
+        float(goals[0, 0] + off * math.cos(goals[0, 2])),
+        float(goals[0, 1] + off * math.sin(goals[0, 2])),
     )
-    wall = rectangles(back[None], np.array([bay.heading]), np.array([BACK_WALL]), np.array([width]))
-    grid = occupancy_grid(
-        geometry,
-        config.resolution,
-        obstacles=np.concatenate([parked, wall]) if len(parked) else wall,
-        inflation=params.width / 2 + config.safety_margin,
-    )
-    goal, heading = goal_pose(bay, params)
-    fld = solve_field(grid, goal=(float(goal[0]), float(goal[1])), method=config.planner_method)
-    refiner = PathRefiner(
-        geometry, parked, ~grid.occupied, scenario.goal_bay, params, config.resolution
-    )
-    plan = Plan(grid, fld, goal, heading, refiner, config.mark_spacing)
-    plan.set_start((scenario.ego_start.x, scenario.ego_start.y))
+    solid = parked
+    if scenario.goal_bay is not None:  # a bay is entered from its own aisle
+        wall = back_wall(geometry.bay(scenario.goal_bay))
+        solid = np.concatenate([parked, wall]) if len(parked) else wall
+    inflation = config.vehicle.width / 2 + config.safety_margin
+    grid = occupancy_grid(geometry, config.resolution, obstacles=solid, inflation=inflation)
+    obstacles = occupancy_grid(geometry, config.resolution, obstacles=parked, inflation=0.0)
+    fld = solve_field(grid, goal=goal, method=config.planner_method)
+
+    def resolve(blocked: np.ndarray) -> Field:
+        """The field again with the too-tight stretch ``blocked`` (n, 2) [m] closed."""
+        return solve_field(close_cells(grid, blocked), goal=goal, method=config.planner_method)
+
+    if start is None:
+        start = (scenario.ego_start.x, scenario.ego_start.y, scenario.ego_start.psi)
+    band = Band(obstacles, grid)
+    rungs = plan_rungs(config)
+
+    def router(rung: int) -> RoutePlanner:
+        """The route planner of one (margin, steer share) rung."""
+        margin, share = rungs[rung]
+        car = car_shape(config, share)
+        checker = route_checker(obstacles, car, goals, start, margin)
+        route_config = RouteConfig(
+            mark_spacing=config.mark_spacing, search=SearchConfig(margin=checker.margin)
+        )
+        return RoutePlanner(fld, checker, car, goals, band, resolve, route_config)
+
+    plan = Plan(grid, obstacles, router, len(rungs), goals, names, config.vehicle.max_steer)
     plan.seconds = time.perf_counter() - t0
+    plan.set_start(start)
     return plan
+
+
+MARGIN_STEPS = (0.15, 0.1, 0.05)  # [m] smaller margins tried where the wanted one does not fit
+
+
+def route_checker(
+    obstacles: OccupancyGrid,
+    car: CarShape,
+    goals: np.ndarray,
+    start: tuple[float, float, float],
+    wanted: float,
+) -> FootprintChecker:
+    """The footprint check of the route: with the clearance margin ``wanted`` [m], or a smaller
+    one of ``MARGIN_STEPS`` where the goal itself leaves less room (a 4.5 m car in a 4.9 m bay
+    has 0.2 m at either end) or the car already stands closer (a new plan from where an
+    avoidance left it). With none of them free, the last (the planner then says why)."""
+    checker = FootprintChecker(obstacles, car, margin=wanted)
+    for margin in (wanted, *(m for m in MARGIN_STEPS if m < wanted)):
+        checker = FootprintChecker(obstacles, car, margin=margin)
+        if not checker.collides(np.array([start]))[0] and not checker.collides(goals).all():
+            break
+    return checker
+
+
+def close_cells(grid: OccupancyGrid, points: np.ndarray) -> OccupancyGrid:
+    """``grid`` with squares of half-side ``GAP_BLOCK`` round ``points`` (n, 2) [m] occupied."""
+    closed = grid.occupied.copy()
+    reach = int(math.ceil(GAP_BLOCK / grid.resolution))
+    for x, y in points:
+        i, j = grid.world_to_cell(float(x), float(y))  # (column, row)
+        closed[max(j - reach, 0) : j + reach + 1, max(i - reach, 0) : i + reach + 1] = True
+    return OccupancyGrid(closed, grid.resolution, grid.origin)

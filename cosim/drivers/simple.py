@@ -39,7 +39,7 @@ class PursuitDriver:
             t_c = time.perf_counter()
             cmd, mark, _done = self.tracker.command(obs.ego, self.plan.marks)
             record = DriverRecord(mark_index=mark, nn_steer=cmd.steer, nn_accel=cmd.accel)
-            self._action = Action(cmd, record)
+            self._action = Action(cmd, record, gear=self.tracker.gear)
             self.timers["controllers"] += time.perf_counter() - t_c
         return self._action
 

@@ -55,7 +55,9 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "final_position_error_m",
     "final_heading_error_rad",
     "collided_with",
+    "no_path_reason",
     "wall_time_s",
+    "corrections",
 )
 
 #: metric name -> (unit, formula / definition). The README table is generated from this.
@@ -100,6 +102,11 @@ METRIC_DOCS: dict[str, tuple[str, str]] = {
     "driven_length_m": ("m", "sum_{k>=1} sqrt((x_k - x_{k-1})^2 + (y_k - y_{k-1})^2)"),
     "path_length_to_goal_m": ("m", "driven_length_m if the goal was reached, else NaN"),
     "min_clearance_m": ("m", "min_k clearance_k"),
+    "cusps": ("-", "#{k >= 1 : g_k != g_{k-1}}, g_k the gear (+1 forward, -1 reverse)"),
+    "reverse_length_m": (
+        "m",
+        "sum_{k>=1, v_k < 0 or v_{k-1} < 0} sqrt((x_k - x_{k-1})^2 + (y_k - y_{k-1})^2)",
+    ),
 }
 
 
@@ -192,6 +199,7 @@ def run_metrics(
         "outcome": outcome,
         "success": outcome == SUCCESS,
         "collision": outcome == "collision",
+        "no_path": outcome == "no_path",
         "steps": n,
         "duration_s": duration,
     }
@@ -254,11 +262,17 @@ def _smoothness_metrics(
 
 
 def _driving_metrics(steps: pd.DataFrame, duration: float, outcome: str) -> dict[str, float]:
-    """Time to the goal, the driven length and the smallest clearance."""
+    """Time to the goal, the driven length, the smallest clearance, gear changes and reversing."""
     x = steps["x"].to_numpy(dtype=float)
     y = steps["y"].to_numpy(dtype=float)
-    driven = float(np.hypot(np.diff(x), np.diff(y)).sum())
+    ds = np.hypot(np.diff(x), np.diff(y))
+    driven = float(ds.sum())
+    v = steps["v"].to_numpy(dtype=float) if "v" in steps else np.zeros(len(steps))
+    back = (v[1:] < 0.0) | (v[:-1] < 0.0)
+    gear = steps["gear"].to_numpy() if "gear" in steps else np.ones(len(steps))
     return {
+        "cusps": float(np.count_nonzero(np.diff(gear))),
+        "reverse_length_m": float(ds[back].sum()),
         "time_to_goal_s": duration if outcome == SUCCESS else math.nan,
         "driven_length_m": driven,
         "path_length_to_goal_m": driven if outcome == SUCCESS else math.nan,
@@ -337,6 +351,7 @@ def policy_summary(frame: pd.DataFrame) -> pd.DataFrame:
             "success_rate": float((g["outcome"] == SUCCESS).mean()),
             "collisions": int((g["outcome"] == "collision").sum()),
             "timeouts": int((g["outcome"] == "timeout").sum()),
+            "no_paths": int((g["outcome"] == "no_path").sum()),
             "errors": int((g["outcome"] == "error").sum()),
         }
         for c in (
@@ -350,6 +365,9 @@ def policy_summary(frame: pd.DataFrame) -> pd.DataFrame:
             "jerk_rms_mps3",
             "min_clearance_m",
             "time_to_goal_s",
+            "cusps",
+            "reverse_length_m",
+            "wall_time_s",
         ):
             if c in ok.columns:
                 row[f"mean_{c}"] = float(pd.to_numeric(ok[c], errors="coerce").mean())

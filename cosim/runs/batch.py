@@ -42,10 +42,11 @@ import pandas as pd
 if TYPE_CHECKING:
     from tqdm import tqdm
 
+from cosim.config import POLICIES as CONFIG_POLICIES
 from cosim.errors import CosimError
 from cosim.runs.analysis import METRIC_DOCS, run_dir_metrics, tidy_frame
 
-POLICIES: tuple[str, ...] = ("paper", "smooth")
+POLICIES: tuple[str, ...] = CONFIG_POLICIES
 RUNS, FAILED, METRICS = "runs", "failed", "metrics.parquet"
 STALE_TMP_S = 120.0  # [s] a hidden temp run folder older than this belongs to a killed run
 _RANDOM = re.compile(r"^random:(\d+)(?:-(\d+))?$")

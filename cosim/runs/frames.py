@@ -12,6 +12,14 @@ import pandas as pd
 from cosim.runs.loop import RawRun
 from cosim.runs.recorder import STEP_COLUMNS, TRACK_COLUMNS
 
+TRACK_DTYPES = dict(
+    zip(
+        TRACK_COLUMNS,
+        ("int64", "float64", "str", "float64", "float64", "float64", "float64", "bool"),
+        strict=True,
+    )
+)
+
 
 @dataclass
 class RunResult:
@@ -34,5 +42,9 @@ class RunResult:
         steps = pd.DataFrame.from_records(raw.steps, columns=list(STEP_COLUMNS))
         steps["mode"] = steps["mode"].astype("category")
         steps["reason"] = steps["reason"].astype(str)
-        tracks = pd.DataFrame.from_records(raw.tracks, columns=list(TRACK_COLUMNS))
+        tracks = (
+            pd.DataFrame.from_records(raw.tracks, columns=list(TRACK_COLUMNS))
+            if raw.tracks
+            else pd.DataFrame({c: pd.Series(dtype=t) for c, t in TRACK_DTYPES.items()})
+        )  # a free area with no other car has no tracks, but the columns stay
         return cls(steps, tracks, raw.summary, raw.path, raw.marks, raw)

@@ -55,6 +55,7 @@ def run_scenario(
     wall0 = time.perf_counter()
     recorder = Recorder()
     with ParkingSim(scenario, config, work_dir) as sim:
+        config = sim.config  # with the scenario's own vehicle
         obs = sim.reset(seed=config.seed)
         driver.reset(sim.context)
         events = sim.events
@@ -67,7 +68,9 @@ def run_scenario(
             if events.timeout:  # the step that reached the timeout is not logged
                 break
         built, world_timers = sim.built_scenario, dict(sim.timers)
+        goals = [[g.x, g.y, g.psi] for g in sim.context.goals]
     summary = _summary(scenario, config, driver, recorder, events, world_timers, wall0)
+    summary["goal_poses"] = goals
     path = getattr(driver, "path", np.zeros((0, 2)))
     marks = getattr(driver, "marks", np.zeros((0, 3)))
     return RawRun(
@@ -102,6 +105,10 @@ def _summary(
             "goal_bay": scenario.goal_bay,
             "step_length_s": config.step_length,
             "control_period_s": config.control_period,
+            "vehicle_m": {
+                name: getattr(config.vehicle, name)
+                for name in ("wheelbase", "front_overhang", "rear_overhang", "width")
+            },
         }
     )
     timers = {**world_timers, **getattr(driver, "timers", {})}

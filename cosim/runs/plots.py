@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
+
+from cosim.world.adapter import rectangles  # noqa: E402
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -51,6 +53,17 @@ def _lot(ax: Axes, geometry: LotGeometry, parked: np.ndarray, goal_bay: str | No
     if len(parked):
         ax.add_collection(
             PolyCollection(list(parked), facecolors="0.25", edgecolors="k", lw=0.5, zorder=2)
+        )
+    if geometry.obstacles:  # a free area's polygons, a lot's kerbed islands
+        ax.add_collection(
+            PolyCollection(
+                [np.asarray(o) for o in geometry.obstacles],
+                facecolors="0.45",
+                edgecolors="k",
+                hatch="//",
+                lw=0.5,
+                zorder=2,
+            )
         )
     b = np.asarray(geometry.boundary)
     ax.plot(*np.vstack([b, b[:1]]).T, color="k", lw=1.5, zorder=3)
@@ -251,7 +264,7 @@ def _navigation_figure(
     first = tracks[(tracks["step"] == tracks["step"].min()) & tracks["parked"]]
     parked = _rects_from_tracks(first)
 
-    fig, ax = plt.subplots(figsize=(11, 7))
+    fig, (ax, zoom) = plt.subplots(1, 2, figsize=(16, 7), gridspec_kw={"width_ratios": [3, 1.3]})
     _lot(ax, geometry, parked, goal_bay)
     ax.plot(result.path[:, 0], result.path[:, 1], "--", color="0.4", lw=1.2, label="planned path")
     ax.plot(result.marks[:, 0], result.marks[:, 1], "o", color="0.4", ms=2.5)
@@ -265,6 +278,8 @@ def _navigation_figure(
     for mode, colour in MODE_COLOURS.items():
         ax.plot([], [], color=colour, lw=3, label=f"ego: {mode}")
     ax.plot([], [], color="tab:green", lw=1.5, label="other cars")
+    _gear_marks(ax, steps, result.summary)
+    _goal_zoom(zoom, steps, result, geometry, parked, goal_bay)
     s = result.summary
     ax.set_title(
         f"{s['scenario']} — policy {s['policy']}, seed {s['seed']}: {s['outcome']}, "
@@ -272,6 +287,64 @@ def _navigation_figure(
     )
     ax.legend(loc="upper right", fontsize=8)
     return _save(fig, out / "navigation.png")
+
+
+def _ego_rectangle(x: float, y: float, psi: float, summary: dict[str, Any]) -> np.ndarray:
+    """(4, 2) the ego's body at one step's rear-axle pose (the run's vehicle, else the default)."""
+    v = summary.get("vehicle_m") or {}
+    wheelbase = v.get("wheelbase", 2.7)
+    front, rear, width = (
+        v.get("front_overhang", 0.9),
+        v.get("rear_overhang", 0.9),
+        v.get("width", 1.8),
+    )
+    length = wheelbase + front + rear
+    c = np.array([x, y]) + (length / 2 - rear) * np.array([np.cos(psi), np.sin(psi)])
+    return rectangles(c[None], np.array([psi]), np.array([length]), np.array([width]))[0]
+
+
+def _gear_marks(ax: Axes, steps: pd.DataFrame, summary: dict[str, Any]) -> None:
+    """Reverse stretches as a white dashed line over the track, cusps as black crosses, and
+    the ego's final rectangle."""
+    if "gear" in steps:
+        gear = steps["gear"].to_numpy()
+        back = np.where(gear < 0, steps["y"].to_numpy(), np.nan)
+        ax.plot(steps["x"], back, color="white", lw=1.2, ls=(0, (2, 2)), zorder=5)
+        ax.plot([], [], color="0.3", lw=1.2, ls=(0, (2, 2)), label="reverse")
+        cusp = np.flatnonzero(np.diff(gear) != 0) + 1
+        if len(cusp):
+            ax.plot(steps["x"].iloc[cusp], steps["y"].iloc[cusp], "x", color="k", ms=7, mew=2,
+                    zorder=6, label=f"cusps ({len(cusp)})")  # fmt: skip
+    for goal in summary.get("goal_poses") or []:  # the poses the run may end at
+        g = _ego_rectangle(goal[0], goal[1], goal[2], summary)
+        ax.fill(g[:, 0], g[:, 1], facecolor="none", edgecolor="green", lw=1.0, ls="--", zorder=5)
+    last = steps.iloc[-1]
+    body = _ego_rectangle(float(last["x"]), float(last["y"]), float(last["psi"]), summary)
+    ax.fill(body[:, 0], body[:, 1], facecolor="none", edgecolor="tab:red", lw=1.8, zorder=6,
+            label="ego at the end")  # fmt: skip
+
+
+def _goal_zoom(
+    ax: Axes,
+    steps: pd.DataFrame,
+    result: RunResult,
+    geometry: LotGeometry,
+    parked: np.ndarray,
+    goal_bay: str | None,
+) -> None:
+    """A zoom on the ego's final pose: the manoeuvre, its gears, the body at the end."""
+    end = steps[["x", "y"]].to_numpy()[-1]
+    _lot(ax, geometry, parked, goal_bay)
+    ax.plot(result.path[:, 0], result.path[:, 1], "--", color="0.4", lw=1.0)
+    colours = [MODE_COLOURS.get(m, "k") for m in steps["mode"].astype(str).to_numpy()[:-1]]
+    pts = steps[["x", "y"]].to_numpy()
+    ax.add_collection(
+        LineCollection(list(np.stack([pts[:-1], pts[1:]], 1)), colors=colours, lw=2.4, zorder=4)
+    )
+    _gear_marks(ax, steps, result.summary)
+    ax.set_xlim(end[0] - 10, end[0] + 10)
+    ax.set_ylim(end[1] - 10, end[1] + 10)
+    ax.set_title("the last metres (rear axle; white dashes: reverse)", fontsize=9)
 
 
 def _controls_figure(result: RunResult, out: Path) -> Path:

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from cosim.drivers.base import Action
 from cosim.world.observation import Events, Observation
 
@@ -39,6 +41,7 @@ STEP_COLUMNS = (
     "fc_fired",
     "position_error",
     "heading_error",
+    "gear",
 )
 TRACK_COLUMNS = ("step", "t", "id", "x", "y", "psi", "speed", "parked")
 
@@ -83,6 +86,7 @@ class Recorder:
                 r.fc_fired,
                 obs.position_error,
                 obs.heading_error,
+                action.gear,
             )
         )
         cars = obs.others
@@ -125,4 +129,16 @@ class Recorder:
             "min_boundary_clearance_m": min(row[c["boundary_clearance"]] for row in steps),
             "conflict_steps": sum(1 for row in steps if row[c["conflict"]]),
             "fc_fallback_steps": sum(1 for row in steps if not row[c["fc_fired"]]),
+            **_gear_use(steps, c),
         }
+
+
+def _gear_use(steps: list[tuple], c: dict[str, int]) -> dict[str, Any]:
+    """Gear changes driven (``cusps``) and the distance driven in reverse [m]."""
+    gears = [row[c["gear"]] for row in steps]
+    cusps = sum(1 for a, b in zip(gears, gears[1:], strict=False) if a != b)
+    back = 0.0
+    for a, b in zip(steps, steps[1:], strict=False):
+        if a[c["v"]] < 0.0 or b[c["v"]] < 0.0:
+            back += float(np.hypot(b[c["x"]] - a[c["x"]], b[c["y"]] - a[c["y"]]))
+    return {"cusps": cusps, "reverse_length_m": back}

@@ -43,7 +43,7 @@ class Observation:
     step: int  # SUMO steps since the ego was inserted
     t: float  # [s] since the ego was inserted
     ego: VehicleState
-    goal: Pose  # rear-axle target pose of the parked ego
+    goal: Pose  # rear-axle target pose of the parked ego (the first allowed one)
     others: OtherCars
     sonar: np.ndarray  # (n_beams,) [m] nearest hit per beam, cars and lot walls together
     sonar_cars: np.ndarray  # (n_beams,) [m] cars only (the supervisor's "too close")
@@ -51,8 +51,8 @@ class Observation:
     control_tick: bool  # a controller period starts: the sonar was scanned in this step
     clearance: float  # [m] ego body to the nearest car (<= 0: touching)
     boundary_clearance: float  # [m] ego body to the lot boundary
-    position_error: float  # [m] ego body centre to the goal bay's centre
-    heading_error: float  # [rad] |ego heading - goal heading|
+    position_error: float  # [m] ego body centre to the nearest goal pose's body centre
+    heading_error: float  # [rad] |ego heading - that goal's heading|
 
 
 @dataclass(frozen=True)
@@ -105,4 +105,5 @@ class Context:
     sonar: SonarConfig
     parked: np.ndarray  # (n, 4, 2) rectangles of the parked cars after the warm-up [m]
     start: VehicleState
-    goal: Pose  # rear-axle target pose
+    goal: Pose  # rear-axle target pose (the first of ``goals``)
+    goals: tuple[Pose, ...]  # every pose the run may end at (nose-in and backed in, say)

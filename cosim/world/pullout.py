@@ -18,6 +18,8 @@ from sumo_net import LeavingCar, LotGeometry
 
 REVERSE_SPEED = 1.0  # [m/s] while backing out
 HANDOVER_PAUSE = 1.0  # [s] standing still on the lane before driving off
+WATCH = 1.5  # [m] behind its rear bumper that a reversing car keeps free of the ego
+WATCH_SIDE = 0.3  # [m] either side of it
 
 
 class PullOut:
@@ -103,8 +105,10 @@ class PullOut:
             self.hidden = True  # SUMO shows the twin at its route's start until the next step
         if self.phase == "reversing":
             centre, heading = self._pose()
-            ahead = centre - 0.8 * np.array([math.cos(heading), math.sin(heading)])
-            rect = _rect(ahead, heading, self.length, self.width)
+            # the strip it is about to back into (its next WATCH metres, a little wider than
+            # the car); a driver backing out waits while the ego is in it
+            ahead = centre - 0.5 * WATCH * np.array([math.cos(heading), math.sin(heading)])
+            rect = _rect(ahead, heading, self.length + WATCH, self.width + 2 * WATCH_SIDE)
             if not overlaps(ego_rect, rect[None])[0]:  # a driver backing out waits for the ego
                 self.s += REVERSE_SPEED * dt
             centre, heading = self._pose()

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 from types import TracebackType
 
@@ -26,11 +27,16 @@ from control import Command, VehicleState, footprint, sonar_scan, step_vehicle
 from cosim.config import RunConfig
 from cosim.errors import SimulationError
 from cosim.world.adapter import SumoAdapter
-from cosim.world.geometry import ego_checks, near_rects
+from cosim.world.geometry import (
+    ego_checks,
+    near_rects,
+    points_in_polygon,
+    polygon_segments_distance,
+)
 from cosim.world.observation import Context, Events, Observation
 from cosim.world.pullout import PullOut
 from cosim.world.traffic import VelocityEstimator, Yielding
-from sumo_net import BuiltScenario, Pose, Scenario, build
+from sumo_net import BuiltScenario, Scenario, build
 
 EGO_BODY = (4.5, 1.8)  # [m] length, width the pull-out script keeps clear of (a parked car)
 
@@ -53,7 +59,7 @@ class ParkingSim:
         self, scenario: Scenario, config: RunConfig | None = None, work_dir: Path | None = None
     ) -> None:
         self.scenario = scenario
-        self.config = config or RunConfig()
+        self.config = with_scenario_vehicle(config or RunConfig(), scenario)
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         if work_dir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="parkcosim-")
@@ -135,15 +141,18 @@ class ParkingSim:
         cfg, scenario = self.config, self.scenario
         t_s = time.perf_counter()
         self._adapter = SumoAdapter(
-            built.sumocfg_file, seed=seed, step_length=cfg.step_length, gui=cfg.gui
+            built.sumocfg_file,
+            seed=seed,
+            step_length=cfg.step_length,
+            gui=cfg.gui,
+            vehicle=cfg.vehicle,
         )
         self._adapter.start()
         self._rng = np.random.default_rng(seed)
         self._adapter.warm_up({f"parked_{b}" for b in scenario.occupied}, cfg.warmup_max)
         traffic = self._adapter.traffic()
         geometry = built.geometry
-        bay = geometry.bay(scenario.goal_bay)
-        goal = bay.parked_pose(cfg.vehicle.length, cfg.vehicle.rear_overhang)
+        goals = scenario.goal_poses()
         start = scenario.ego_start
         self.state = VehicleState(start.x, start.y, start.psi, 0.0, 0.0)
         self._context = Context(
@@ -154,7 +163,8 @@ class ParkingSim:
             sonar=cfg.sonar,
             parked=traffic.rects[traffic.parked],
             start=self.state,
-            goal=Pose(goal.x, goal.y, goal.psi),
+            goal=goals[0],
+            goals=goals,
         )
         self._adapter.add_ego(self.state, nearest_edge(geometry.lanes, (start.x, start.y)))
         self._pullouts = [PullOut(car, geometry, *EGO_BODY) for car in scenario.leaving]
@@ -166,8 +176,18 @@ class ParkingSim:
         self._yielding = Yielding()
         self._boundary = np.asarray(geometry.boundary, dtype=float)
         self._boundary_segments = np.asarray(geometry.boundary_segments(), dtype=float)
-        self._goal_centre = np.asarray(bay.centre, dtype=float)
-        self._goal_heading = float(bay.heading)
+        # static obstacle polygons (a free area's, a lot's kerbed islands): walls to the sonar and
+        # to our collision check, like the outline
+        self._obstacles = [np.asarray(o, dtype=float) for o in geometry.obstacles]
+        self._obstacle_segments = polygon_edges(self._obstacles)
+        self._wall_segments = np.concatenate([self._boundary_segments, self._obstacle_segments])
+        self._goal_tol = goal_tolerances(cfg, scenario)
+        # the goal check looks at the body centre: a goal pose's centre and heading
+        off = cfg.vehicle.rear_to_centre
+        self._goal_centres = np.array(
+            [[g.x + off * math.cos(g.psi), g.y + off * math.sin(g.psi)] for g in goals]
+        )
+        self._goal_headings = np.array([g.psi for g in goals])
         n = cfg.sonar.n_beams
         self._ranges = (np.full(n, cfg.sonar.max_range), np.full(n, cfg.sonar.max_range))
         self.timers["sumo"] += time.perf_counter() - t_s
@@ -200,7 +220,9 @@ class ParkingSim:
             self.state = step_vehicle(self.state, command, cfg.step_length, cfg.vehicle, gear=gear)
         self.timers["kinematics"] += time.perf_counter() - t_c
         t_s = time.perf_counter()
-        self._yielding.update(sim, self._cars, footprint(self.state, cfg.vehicle), cfg)
+        scripted = frozenset(p.twin_id for p in self._pullouts if p.phase != "driving")
+        ego_rect = footprint(self.state, cfg.vehicle)
+        self._yielding.update(sim, self._cars, ego_rect, cfg, scripted)
         sim.place_ego(self.state)
         sim.step()
         self.timers["sumo"] += time.perf_counter() - t_s
@@ -233,6 +255,10 @@ class ParkingSim:
         )
         clearance = float(clear.min()) if len(clear) else float("inf")
         hit = np.nonzero(clear <= 0.0)[0]
+        struck = None
+        if self._obstacles:
+            to_obstacle, struck = obstacle_check(ego_rect, self._obstacles, self._obstacle_segments)
+            boundary_clearance = min(boundary_clearance, to_obstacle)
         self.timers["checks"] += time.perf_counter() - t_c
 
         tick = self._k % cfg.steps_per_control == 0
@@ -242,7 +268,7 @@ class ParkingSim:
             # (the lot boundary is mapped, and a parked ego's nose is 0.25 m from it)
             rects = cars.rects[near_rects(ego_rect.mean(axis=0), cars.rects, self._sonar_reach)]
             car_ranges = sonar_scan(self.state, params, rects, None, cfg.sonar, self._rng)
-            segs = self._boundary_segments
+            segs = self._wall_segments
             wall_ranges = sonar_scan(self.state, params, None, segs, cfg.sonar, self._rng)
             self._ranges = (car_ranges, wall_ranges)
             self.timers["sensors"] += time.perf_counter() - t_c
@@ -250,11 +276,14 @@ class ParkingSim:
         centre = np.array([s.x, s.y]) + params.rear_to_centre * np.array(
             [math.cos(s.psi), math.sin(s.psi)]
         )
-        pos_err = float(np.linalg.norm(centre - self._goal_centre))
-        head_err = abs(wrap(s.psi - self._goal_heading))
+        pos_err, head_err = self._goal_errors(centre, s.psi)
         collided = None
-        if len(hit) or outside:
-            collided = cars.ids[int(hit[0])] if len(hit) else "lot boundary"
+        if len(hit):
+            collided = cars.ids[int(hit[0])]
+        elif outside:
+            collided = "lot boundary"
+        elif struck is not None:
+            collided = f"obstacle {struck}"
         self.events = self._end_events(collided, pos_err, head_err, no_path)
         return Observation(
             step=self._k,
@@ -272,6 +301,15 @@ class ParkingSim:
             heading_error=head_err,
         )
 
+    def _goal_errors(self, centre: np.ndarray, psi: float) -> tuple[float, float]:
+        """Body-centre distance [m] and heading error [rad] to the nearest allowed goal pose."""
+        pos = np.linalg.norm(self._goal_centres - centre, axis=1)
+        head = np.abs(
+            np.arctan2(np.sin(psi - self._goal_headings), np.cos(psi - self._goal_headings))
+        )
+        i = int(np.argmin(pos + head * 1.0))  # [m/rad]: nearest in position, then heading
+        return float(pos[i]), float(head[i])
+
     def _end_events(
         self, collided: str | None, pos_err: float, head_err: float, no_path: str | None
     ) -> Events:
@@ -281,7 +319,8 @@ class ParkingSim:
         timeout = self._k >= self._n_steps
         if collided is not None:
             return Events(collision=collided, timeout=timeout)
-        if pos_err <= cfg.goal_position_tol and head_err <= cfg.goal_heading_tol and stopped:
+        pos_tol, head_tol = self._goal_tol
+        if pos_err <= pos_tol and head_err <= head_tol and stopped:
             return Events(reached_goal=True, timeout=timeout)
         if no_path is not None and stopped:
             return Events(no_path=no_path, timeout=timeout)
@@ -290,6 +329,52 @@ class ParkingSim:
             math.inf if cfg.stall_time is None else round(cfg.stall_time / cfg.step_length)
         )
         return Events(stalled=self._still >= stall_steps, timeout=timeout)
+
+
+def goal_tolerances(config: RunConfig, scenario: Scenario) -> tuple[float, float]:
+    """Position [m] and heading [rad] tolerances of the goal check: a bay's, or a goal pose's
+    (tighter: a free area's goal is a pose, as in the parking benchmarks)."""
+    if scenario.goal is not None:
+        return config.pose_goal_position_tol, config.pose_goal_heading_tol
+    return config.goal_position_tol, config.goal_heading_tol
+
+
+def polygon_edges(polygons: list[np.ndarray]) -> np.ndarray:
+    """Edges (s, 2, 2) of closed polygons (each (k, 2))."""
+    if not polygons:
+        return np.zeros((0, 2, 2))
+    return np.concatenate([np.stack([p, np.roll(p, -1, axis=0)], axis=1) for p in polygons])
+
+
+def obstacle_check(
+    ego: np.ndarray, obstacles: list[np.ndarray], edges: np.ndarray
+) -> tuple[float, int | None]:
+    """Distance [m] from the ego's body (4, 2) to static obstacle polygons (convex or not),
+    and the index of one it overlaps (an edge crossing, or a corner of either inside the other)."""
+    dist = polygon_segments_distance(ego, edges)
+    for i, poly in enumerate(obstacles):
+        if dist <= 0.0 and (
+            points_in_polygon(ego, poly).any()
+            or points_in_polygon(poly, ego).any()
+            or polygon_segments_distance(ego, polygon_edges([poly])) <= 0.0
+        ):
+            return 0.0, i
+    return dist, None
+
+
+def with_scenario_vehicle(config: RunConfig, scenario: Scenario) -> RunConfig:
+    """``config`` driving the scenario's own vehicle (its ``[vehicle]`` table; the default car
+    otherwise), keeping the limits (speeds, accelerations, steering rate) of ``config``."""
+    v = scenario.vehicle
+    params = replace(
+        config.vehicle,
+        wheelbase=v.wheelbase,
+        front_overhang=v.front_overhang,
+        rear_overhang=v.rear_overhang,
+        width=v.width,
+        max_steer=v.max_steer,
+    )
+    return config if params == config.vehicle else replace(config, vehicle=params)
 
 
 def nearest_edge(lanes: dict[str, np.ndarray], point: tuple[float, float]) -> str:

@@ -74,21 +74,26 @@ def blocked_cars(cars: OtherCars, ego_rect: np.ndarray, config: RunConfig) -> se
 class Yielding:
     """Holds the background cars the ego blocks, releases them when it no longer does.
 
-    Cars pulling out of a bay (ids ``leave_*``) are scripted by :class:`PullOut` and never held.
+    Cars pulling out of a bay are scripted by :class:`PullOut` (``scripted``: their ids) and are
+    not held while it moves them; once handed back to SUMO they yield like every other car.
     """
 
     def __init__(self) -> None:
         self.held: set[str] = set()
 
     def update(
-        self, sim: SumoAdapter, cars: OtherCars, ego_rect: np.ndarray, config: RunConfig
+        self,
+        sim: SumoAdapter,
+        cars: OtherCars,
+        ego_rect: np.ndarray,
+        config: RunConfig,
+        scripted: frozenset[str] = frozenset(),
     ) -> None:
         """Hold and release cars for the ego's new footprint ``ego_rect`` (4, 2)."""
-        now_held = blocked_cars(cars, ego_rect, config)
+        now_held = blocked_cars(cars, ego_rect, config) - scripted
         for vid in now_held - self.held:
-            if not vid.startswith("leave_"):
-                sim.hold(vid, True)
+            sim.hold(vid, True)
         for vid in self.held - now_held:
-            if vid in cars.ids and not vid.startswith("leave_"):
+            if vid in cars.ids and vid not in scripted:
                 sim.hold(vid, False)
         self.held = now_held

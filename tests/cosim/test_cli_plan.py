@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from cosim.cli import main
+from planner import METHODS
 
 pytestmark = pytest.mark.sumo
 
@@ -18,8 +19,8 @@ def test_plan_writes_figures_and_plan_json(tmp_path):
     assert main(["plan", "e1", "--out", str(out), "--resolution", "0.2"]) == 0
     info = json.loads((out / "plan.json").read_text())
     assert info["grid_shape"] == [165, 350]  # 33 m x 70 m lot at 0.2 m
-    assert info["method"] == "multigrid-log"
-    assert info["entry_manoeuvre"] is True
+    assert info["method"] in METHODS
+    assert info["no_path"] is None and info["parked_as"] in ("nose-in", "back-in")
     assert info["marks"] >= 20 and 45.0 < info["path_length_m"] < 80.0
     for name in ("sensed_car_park", "potential_field", "vector_field", "path"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 10_000

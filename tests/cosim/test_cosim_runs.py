@@ -12,8 +12,9 @@ import pandas as pd
 import pytest
 
 from control import VehicleParams, VehicleState
-from cosim import RunConfig, read_run, run_to_dir, simulate
+from cosim import RunConfig, ScriptedDriver, read_run, run_scenario, run_to_dir, simulate
 from cosim.errors import CosimError
+from cosim.runs.frames import RunResult
 from cosim.runs.recorder import STEP_COLUMNS
 from cosim.world.adapter import SumoAdapter, from_sumo_pose
 from sumo_net import build, builtin_scenario
@@ -52,16 +53,18 @@ def test_e1_smooth_parks_without_the_fuzzy_controller(runs):
     assert s["final_heading_error_rad"] <= math.radians(10)
     assert s["min_clearance_m"] >= MIN_CLEARANCE
     assert s["switches"] == 0 and s["fc_steps"] == 0
-    assert s["entry_manoeuvre"] and not s["stalled"]
+    assert s["parked_as"] in ("nose-in", "back-in") and not s["stalled"]
 
 
 def test_a_run_standing_short_of_the_goal_ends_early_as_stalled():
-    # a position tolerance the tracker's stop (within 0.3 m of the last mark) cannot meet: the
-    # car parks, stands, and the run ends stall_time later instead of at the 180 s timeout
-    result = simulate("e1", RunConfig(seed=0, goal_position_tol=0.001, stall_time=2.0))
+    # a driver that drives 3 s and then stands: the run ends stall_time after it stopped,
+    # not at the scenario's 180 s timeout
+    driver = ScriptedDriver([(0.0, 1.0)] * 15 + [(0.0, -3.0)] * 15)
+    raw = run_scenario(builtin_scenario("e1"), RunConfig(seed=0, stall_time=2.0), driver=driver)
+    result = RunResult.from_raw(raw)
     s, steps = result.summary, result.steps
     assert s["outcome"] == "timeout" and s["stalled"]
-    assert s["sim_time_s"] < 60.0
+    assert s["sim_time_s"] < 6.0
     assert (steps["v"].abs().iloc[-20:] <= 0.05).all()
 
 
@@ -78,9 +81,10 @@ def test_e2_smooth_avoids_the_crossing_car_and_hands_back(runs):
     act = acting(steps)
     takeovers = np.nonzero((act[1:] == "FC") & (act[:-1] == "NN"))[0] + 1
     assert len(takeovers) >= 1
-    # every take-over happens because the leaving car really is on the path
+    # every take-over happens because the leaving car really is on the path (predicted on it,
+    # or standing across the route ahead: "wait")
     assert steps["conflict"].to_numpy()[takeovers].all()
-    assert set(steps["reason"].to_numpy()[takeovers]) == {"conflict"}
+    assert set(steps["reason"].to_numpy()[takeovers]) <= {"conflict", "wait"}
     # ... and the NN drives again at the end
     assert act[-1] == "NN"
     # the car that crossed is a real SUMO vehicle that moved during the run
@@ -89,12 +93,15 @@ def test_e2_smooth_avoids_the_crossing_car_and_hands_back(runs):
 
 
 @pytest.mark.parametrize("name", ["e1", "e2"])
-def test_paper_policy_runs_to_the_end_and_chatters(runs, name):
+def test_paper_policy_parks_too_and_switches_hard(runs, name):
     paper, smooth = runs[(name, "paper")].summary, runs[(name, "smooth")].summary
-    assert paper["outcome"] in ("reached_goal", "timeout")  # no collision
-    assert paper["switches"] > smooth["switches"] + 10
-    reasons = set(runs[(name, "paper")].steps["reason"])
-    assert "too_close" in reasons  # its over-eager trigger: close to a parked car
+    assert paper["outcome"] == "reached_goal"
+    assert paper["min_clearance_m"] >= MIN_CLEARANCE
+    # the paper's hard switch never blends; ours does
+    assert "blend" not in set(runs[(name, "paper")].steps["mode"].astype(str))
+    assert smooth["switches"] == 0 or "blend" in set(
+        runs[(name, "smooth")].steps["mode"].astype(str)
+    )
 
 
 def test_same_seed_gives_identical_steps(runs, tmp_path):

@@ -86,8 +86,8 @@ def load_golden() -> dict[str, Any]:
 def test_golden_set_covers_the_issue() -> None:
     doc = load_golden()
     refs, policies = doc["set"]["scenarios"], doc["set"]["policies"]
-    assert {"e1", "e2"} <= set(refs) and sum(r.startswith("random:") for r in refs) >= 2
-    assert set(policies) == {"paper", "smooth"}
+    assert {"e1", "e2", "e3"} <= set(refs) and sum(r.startswith("random:") for r in refs) >= 2
+    assert set(policies) == {"paper", "smooth", "replan"}
     assert len(doc["runs"]) == len(refs) * len(policies)
 
 

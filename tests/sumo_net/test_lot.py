@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sumo_net import LotSpec, ScenarioError, analytic_geometry, parked_footprints
-from sumo_net.geometry import entry_manoeuvre, points_in_polygon, rasterise
+from sumo_net.geometry import points_in_polygon, rasterise
 
 ANGLES = [math.pi / 2, math.pi / 3, math.pi / 4]
 
@@ -86,24 +86,6 @@ def test_bays_open_onto_their_aisle(angle: float) -> None:
         assert points_in_polygon(fp + 1e-6 * (bay.centre - fp), bay.polygon).all()
         # lane of a bay below its aisle is the eastbound one
         assert bay.lane == (f"a{bay.aisle}e_0" if bay.row % 2 == 0 else f"a{bay.aisle}w_0")
-
-
-@pytest.mark.parametrize("angle", ANGLES)
-def test_goal_bay_enterable_forward_in_a_full_row(angle: float) -> None:
-    spec = LotSpec(rows=4, bays_per_row=10, bay_angle=angle)
-    geom = analytic_geometry(spec)
-    goal = "r3b5"
-    free_neighbour = {"r3b6"} if angle > 1.5 else set()
-    occ = [b for b in spec.bay_ids if b != goal and b not in free_neighbour]
-    assert entry_manoeuvre(geom, goal, parked_footprints(geom, occ)) is not None
-
-
-def test_perpendicular_bay_between_two_cars_needs_more_than_one_arc() -> None:
-    # documents a limit: with both neighbours parked, one 4 m arc from the aisle does not fit
-    spec = LotSpec(rows=4, bays_per_row=10)
-    geom = analytic_geometry(spec)
-    occ = [b for b in spec.bay_ids if b != "r3b5"]
-    assert entry_manoeuvre(geom, "r3b5", parked_footprints(geom, occ)) is None
 
 
 def test_space_matches_sumo_conventions() -> None:
