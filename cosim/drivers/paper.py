@@ -313,7 +313,8 @@ class PaperDriver:
         ahead = self.path[self._progress : self._progress + LOOK_AHEAD_POINTS]
         # a car behind the ego driving the same way is a follower: it yields to the ego (see
         # cosim.world.traffic), the ego does not avoid it
-        heading = np.array([math.cos(s.psi), math.sin(s.psi)])
+        # the direction of travel: the facing heading, turned round while reversing
+        heading = self.tracker.gear * np.array([math.cos(s.psi), math.sin(s.psi)])
         follower = ((cars.centres - point) @ heading < 0.0) & (cars.velocities @ heading > 0.0)
         watched = cars.moving & ~follower
         if not watched.any() or len(ahead) <= 1:
