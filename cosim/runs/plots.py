@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -283,7 +284,8 @@ def _navigation_figure(
     s = result.summary
     ax.set_title(
         f"{s['scenario']} — policy {s['policy']}, seed {s['seed']}: {s['outcome']}, "
-        f"{s['switches']} switches, min clearance {s['min_clearance_m']:.2f} m (cf. Figs. 7, 11)"
+        f"{s['switches']} switches, min clearance {s['min_clearance_m']:.2f} m to cars, "
+        f"{s.get('min_boundary_clearance_m', math.nan):.2f} m to walls (cf. Figs. 7, 11)"
     )
     ax.legend(loc="upper right", fontsize=8)
     return _save(fig, out / "navigation.png")
@@ -324,6 +326,22 @@ def _gear_marks(ax: Axes, steps: pd.DataFrame, summary: dict[str, Any]) -> None:
             label="ego at the end")  # fmt: skip
 
 
+TRAIL_STEP = 1.0  # [m] of driving between two of the ego's rectangles drawn in the zoom
+
+
+def _body_trail(ax: Axes, steps: pd.DataFrame, summary: dict[str, Any]) -> None:
+    """The ego's rectangle every ``TRAIL_STEP`` of driving (blue forward, red in reverse)."""
+    x, y, psi = (steps[c].to_numpy(dtype=float) for c in ("x", "y", "psi"))
+    gear = steps["gear"].to_numpy() if "gear" in steps else np.ones(len(x))
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    marks = np.searchsorted(s, np.arange(0.0, s[-1], TRAIL_STEP))
+    for k in np.unique(marks):
+        body = _ego_rectangle(x[k], y[k], psi[k], summary)
+        colour = "tab:red" if gear[k] < 0 else "tab:blue"
+        ax.fill(body[:, 0], body[:, 1], facecolor="none", edgecolor=colour, lw=0.4, alpha=0.6,
+                zorder=4)  # fmt: skip
+
+
 def _goal_zoom(
     ax: Axes,
     steps: pd.DataFrame,
@@ -341,6 +359,7 @@ def _goal_zoom(
     ax.add_collection(
         LineCollection(list(np.stack([pts[:-1], pts[1:]], 1)), colors=colours, lw=2.4, zorder=4)
     )
+    _body_trail(ax, steps, result.summary)
     _gear_marks(ax, steps, result.summary)
     ax.set_xlim(end[0] - 10, end[0] + 10)
     ax.set_ylim(end[1] - 10, end[1] + 10)
