@@ -16,10 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from control._sonar_kernel import all_finite, scan_ranges
 from control.errors import ControlError
 from control.types import VehicleParams, VehicleState
 
-__all__ = ["REAR_HALF_WIDTH", "SonarConfig", "rear_range", "sonar_scan"]
+__all__ = ["REAR_HALF_WIDTH", "SonarConfig", "rear_range", "sonar_scan", "sonar_scan_reference"]
 
 REAR_HALF_WIDTH = math.pi / 4  # [rad] beams this close to straight back count as rear beams
 
@@ -92,6 +93,49 @@ def _as_segments(rects: ArrayLike | None, segments: ArrayLike | None) -> FloatAr
     return out
 
 
+_NO_RECTS = np.zeros((0, 4, 2))
+_NO_SEGMENTS = np.zeros((0, 2, 2))
+# beam angles and body distances per (config, params), keyed by identity (the objects are kept
+# in the value, so an id is not reused while its entry lives)
+_LAYOUTS: dict[tuple[int, int], tuple[SonarConfig, VehicleParams, FloatArray, FloatArray]] = {}
+_MAX_LAYOUTS = 64
+
+
+def _beam_layout(config: SonarConfig, params: VehicleParams) -> tuple[FloatArray, FloatArray]:
+    """Beam angles relative to the heading [rad] and each beam's distance [m] from the body
+    centre to the own outline, computed once per (config, params) as the reference does."""
+    key = (id(config), id(params))
+    hit = _LAYOUTS.get(key)
+    if hit is not None and hit[0] is config and hit[1] is params:
+        return hit[2], hit[3]
+    rel = config.beam_angles
+    half_l, half_w = params.length / 2, params.width / 2
+    with np.errstate(divide="ignore"):
+        t_body = np.minimum(half_l / np.abs(np.cos(rel)), half_w / np.abs(np.sin(rel)))
+    if len(_LAYOUTS) >= _MAX_LAYOUTS:
+        _LAYOUTS.clear()
+    _LAYOUTS[key] = (config, params, rel, t_body)
+    return rel, t_body
+
+
+def _obstacles(value: ArrayLike | None, shape: tuple[int, int], name: str) -> FloatArray:
+    """``rects`` (n, 4, 2) or ``segments`` (m, 2, 2) as a C-contiguous float array (an empty one
+    for None or no entries), checked as :func:`_as_segments` checks them."""
+    if value is None:
+        return _NO_RECTS if shape == (4, 2) else _NO_SEGMENTS
+    a = np.ascontiguousarray(value, dtype=float)
+    if not a.size:
+        return _NO_RECTS if shape == (4, 2) else _NO_SEGMENTS
+    if a.ndim != 3 or a.shape[1:] != shape:
+        count = "n" if name == "rects" else "m"
+        raise ControlError(
+            f"{name} must have shape ({count}, {shape[0]}, {shape[1]}), got {a.shape}"
+        )
+    if not all_finite(a):
+        raise ControlError("obstacle rectangles/segments contain non-finite coordinates")
+    return a
+
+
 def sonar_scan(
     state: VehicleState,
     params: VehicleParams,
@@ -102,8 +146,47 @@ def sonar_scan(
 ) -> FloatArray:
     """Ranges ``(n_beams,)`` [m] from the body outline, ``config.max_range`` where nothing is hit.
 
-    ``rng`` is required when ``config.noise_std > 0`` or ``config.dropout > 0``.
+    ``rng`` is required when ``config.noise_std > 0`` or ``config.dropout > 0``. The same ranges,
+    bit for bit, and the same draws from ``rng`` as :func:`sonar_scan_reference`; the ray-edge
+    intersections run in one compiled loop (:mod:`control._sonar_kernel`).
     """
+    if (config.noise_std > 0 or config.dropout > 0) and rng is None:
+        raise ControlError(
+            "sonar_scan needs a numpy Generator (rng=...) when noise_std or dropout is set"
+        )
+    r = _obstacles(rects, (4, 2), "rects")
+    s = _obstacles(segments, (2, 2), "segments")
+    rel, t_body = _beam_layout(config, params)
+    rc = params.rear_to_centre
+    cx = state.x + rc * math.cos(state.psi)
+    cy = state.y + rc * math.sin(state.psi)
+    ang = state.psi + rel
+    ranges = scan_ranges(cx, cy, np.cos(ang), np.sin(ang), t_body, r, s, config.max_range)
+    return _imperfect(ranges, config, rng)
+
+
+def _imperfect(
+    ranges: FloatArray, config: SonarConfig, rng: np.random.Generator | None
+) -> FloatArray:
+    """Gaussian noise on the echoes (not on max_range), then dropout, drawn from ``rng``."""
+    if config.noise_std > 0 and rng is not None:
+        noisy = ranges + rng.normal(0.0, config.noise_std, ranges.shape)
+        ranges = np.where(ranges < config.max_range, np.clip(noisy, 0.0, config.max_range), ranges)
+    if config.dropout > 0 and rng is not None:
+        ranges = np.where(rng.random(ranges.shape) < config.dropout, config.max_range, ranges)
+    return ranges
+
+
+def sonar_scan_reference(
+    state: VehicleState,
+    params: VehicleParams,
+    rects: ArrayLike | None,
+    segments: ArrayLike | None,
+    config: SonarConfig,
+    rng: np.random.Generator | None = None,
+) -> FloatArray:
+    """:func:`sonar_scan` in plain numpy, all beams against all edges as matrices: the reference
+    the compiled scan is tested against (and the benchmark's baseline)."""
     if (config.noise_std > 0 or config.dropout > 0) and rng is None:
         raise ControlError(
             "sonar_scan needs a numpy Generator (rng=...) when noise_std or dropout is set"
@@ -137,13 +220,7 @@ def sonar_scan(
         hit = ok & (t >= 0) & (u >= 0) & (u <= 1)
         t_hit = np.where(hit, t, np.inf).min(axis=1)
         ranges = np.clip(t_hit - t_body, 0.0, config.max_range)
-
-    if config.noise_std > 0 and rng is not None:
-        noisy = ranges + rng.normal(0.0, config.noise_std, ranges.shape)
-        ranges = np.where(ranges < config.max_range, np.clip(noisy, 0.0, config.max_range), ranges)
-    if config.dropout > 0 and rng is not None:
-        ranges = np.where(rng.random(ranges.shape) < config.dropout, config.max_range, ranges)
-    return ranges
+    return _imperfect(ranges, config, rng)
 
 
 def rear_range(

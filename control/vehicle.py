@@ -137,9 +137,21 @@ def step_vehicle(
 ) -> VehicleState:
     """Advance one state by one controller period ``dt`` [s] with all limits applied (pure).
 
-    ``gear`` +1 (forward, the default) or -1 (reverse): see the module docstring.
+    ``gear`` +1 (forward, the default) or -1 (reverse): see the module docstring. Plain finite
+    numbers take :func:`_step_scalar` (the same result as :func:`step_arrays`, bit for bit, without
+    the 0-d array overhead); anything else goes through :func:`step_arrays`.
     """
-    x, y, psi, v, d = step_arrays(
+    values = (state.x, state.y, state.psi, state.v, state.steer, cmd.steer, cmd.accel, dt)
+    if (
+        isinstance(gear, int)
+        and (gear == 1 or gear == -1)
+        and not (allow_reverse and gear < 0)
+        and all(isinstance(u, float | int) and math.isfinite(u) for u in values)
+        and dt > 0
+    ):
+        x, y, psi, v, steer, cs, ca, step = (float(u) for u in values)
+        return _step_scalar(x, y, psi, v, steer, cs, ca, step, params, allow_reverse, float(gear))
+    xa, ya, psia, va, da = step_arrays(
         state.x,
         state.y,
         state.psi,
@@ -152,7 +164,73 @@ def step_vehicle(
         allow_reverse=allow_reverse,
         gear=gear,
     )
-    return VehicleState(x=float(x), y=float(y), psi=float(psi), v=float(v), steer=float(d))
+    return VehicleState(x=float(xa), y=float(ya), psi=float(psia), v=float(va), steer=float(da))
+
+
+def _max(a: float, b: float) -> float:
+    """``np.maximum`` of two finite floats (``b`` when they compare equal, as numpy does with
+    -0.0 and 0.0)."""
+    return a if a > b else b
+
+
+def _min(a: float, b: float) -> float:
+    """``np.minimum`` of two finite floats (``b`` when they compare equal, as numpy)."""
+    return a if a < b else b
+
+
+def _cl(a: float, lo: float, hi: float) -> float:
+    """:func:`_clip` of finite floats."""
+    return _min(_max(a, lo), hi)
+
+
+def _step_scalar(
+    x0: float,
+    y0: float,
+    psi0: float,
+    v: float,
+    steer: float,
+    cmd_steer: float,
+    cmd_accel: float,
+    dt: float,
+    params: VehicleParams,
+    allow_reverse: bool,
+    g: float,
+) -> VehicleState:
+    """:func:`step_arrays` for one state of finite floats: the same operations in the same order
+    on Python floats (IEEE doubles, as numpy's), numpy's own tan/sin/cos/exp/arctan2 for the
+    transcendental ones, so the result is the same bit for bit."""
+    p = params
+    v_lo = -p.max_reverse_speed if allow_reverse else 0.0  # [m/s]
+    v_hi = p.max_speed if g > 0 else p.max_reverse_speed  # [m/s]
+    v0 = _cl(g * v, v_lo, v_hi)
+    d0 = _cl(steer, -p.max_steer, p.max_steer)
+    target = _cl(cmd_steer, -p.max_steer, p.max_steer)
+    max_delta = p.max_steer_rate * dt  # [rad]
+    d1 = _cl(d0 + _cl(target - d0, -max_delta, max_delta), -p.max_steer, p.max_steer)
+    a = _cl(cmd_accel, -p.max_decel, p.max_accel)
+    v_free = v0 + a * dt
+    v1 = _cl(v_free, v_lo, v_hi)
+    bound = v_hi if v_free > v_hi else v_lo
+    saturated = v_free > v_hi or v_free < v_lo
+    t_sat = dt  # [s]
+    if saturated:
+        safe_a = 1.0 if a == 0.0 else a
+        t_sat = _cl((bound - v0) / safe_a, 0.0, dt)
+    tail = bound * (dt - t_sat) if saturated else 0.0
+    s = g * (v0 * t_sat + 0.5 * a * (t_sat * t_sat) + tail)  # [m]
+    kappa = float(np.tan(d1)) / p.wheelbase  # [1/m]
+    dpsi = kappa * s
+    z = np.pi * (dpsi / (2.0 * np.pi))  # np.sinc's argument times pi
+    z = z if z != 0.0 else _EPS
+    chord = s * (float(np.sin(z)) / z)
+    mid = psi0 + 0.5 * dpsi
+    x1 = x0 + chord * float(np.cos(mid))
+    y1 = y0 + chord * float(np.sin(mid))
+    psi1 = float(np.angle(np.exp(1j * np.float64(psi0 + dpsi))))
+    return VehicleState(x=x1, y=y1, psi=psi1, v=g * v1, steer=d1)
+
+
+_EPS = float(np.finfo(np.float64).eps)  # what np.sinc puts in for a zero argument
 
 
 def footprint(state: VehicleState, params: VehicleParams) -> FloatArray:
