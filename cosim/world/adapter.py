@@ -252,28 +252,34 @@ class SumoAdapter:
         """
         api = self.api.vehicle
         ids = tuple(v for v in api.getIDList() if v != EGO_ID and v not in skip)
-        n = len(ids)
-        centres = np.empty((n, 2))
-        headings = np.empty(n)
-        speeds = np.empty(n)
-        lengths = np.empty(n)
-        widths = np.empty(n)
-        parked = np.zeros(n, dtype=bool)
         results = api.getAllSubscriptionResults()
-        for k, vid in enumerate(ids):
+        static = self._static
+        centres: list[tuple[float, float]] = []
+        headings: list[float] = []
+        speeds: list[float] = []
+        parked: list[bool] = []
+        for vid in ids:
             r = results.get(vid)
             if r is None:
                 r = self._subscribe(vid)
-            length, width = self._static[vid]
+            length = static[vid][0]
             fx, fy = r[VAR_POSITION]
             psi = math.radians(90.0 - r[VAR_ANGLE])
-            centres[k] = fx - 0.5 * length * math.cos(psi), fy - 0.5 * length * math.sin(psi)
-            headings[k] = psi
-            speeds[k] = r[VAR_SPEED]
-            lengths[k] = length
-            widths[k] = width
-            parked[k] = (r[VAR_STOPSTATE] & STOP_PARKING) == STOP_PARKING
-        return Traffic(ids, centres, headings, speeds, lengths, widths, parked)
+            centres.append((fx - 0.5 * length * math.cos(psi), fy - 0.5 * length * math.sin(psi)))
+            headings.append(psi)
+            speeds.append(r[VAR_SPEED])
+            parked.append((r[VAR_STOPSTATE] & STOP_PARKING) == STOP_PARKING)
+        n = len(ids)
+        dims = np.array([static[vid] for vid in ids], dtype=float).reshape(n, 2)
+        return Traffic(
+            ids,
+            np.array(centres, dtype=float).reshape(n, 2),
+            np.array(headings, dtype=float),
+            np.array(speeds, dtype=float),
+            dims[:, 0].copy(),
+            dims[:, 1].copy(),
+            np.array(parked, dtype=bool),
+        )
 
     def _subscribe(self, vid: str) -> dict[int, Any]:
         """Subscribe ``vid`` to the per-step variables; its current values."""

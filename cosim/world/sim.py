@@ -29,7 +29,6 @@ from cosim.errors import SimulationError
 from cosim.world.adapter import SumoAdapter
 from cosim.world.geometry import (
     ego_checks,
-    near_rects,
     points_in_polygon,
     polygon_segments_distance,
 )
@@ -230,13 +229,6 @@ class ParkingSim:
         obs = self._sense(no_path=give_up)
         return obs, self.events
 
-    @property
-    def _sonar_reach(self) -> float:
-        """[m] from the body centre beyond which no car can show on the sonar (0.5 m to spare):
-        the scan gets only the cars within it, the others would read max_range anyway."""
-        p = self.config.vehicle
-        return self.config.sonar.max_range + math.hypot(p.length, p.width) / 2 + 0.5
-
     def _sense(self, no_path: str | None) -> Observation:
         """Read SUMO and the ego's surroundings at the current step; set ``self.events``."""
         cfg, sim, params = self.config, self.adapter, self.config.vehicle
@@ -266,8 +258,8 @@ class ParkingSim:
             t_c = time.perf_counter()
             # cars and walls scanned apart: the supervisor's "too close" looks at cars only
             # (the lot boundary is mapped, and a parked ego's nose is 0.25 m from it)
-            rects = cars.rects[near_rects(ego_rect.mean(axis=0), cars.rects, self._sonar_reach)]
-            car_ranges = sonar_scan(self.state, params, rects, None, cfg.sonar, self._rng)
+            # every car: the compiled scan itself skips those beyond the sonar's reach
+            car_ranges = sonar_scan(self.state, params, cars.rects, None, cfg.sonar, self._rng)
             segs = self._wall_segments
             wall_ranges = sonar_scan(self.state, params, None, segs, cfg.sonar, self._rng)
             self._ranges = (car_ranges, wall_ranges)
