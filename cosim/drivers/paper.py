@@ -52,6 +52,7 @@ from cosim.world.geometry import overlaps, path_progress, polygon_distances
 from cosim.world.observation import Context, Observation
 from cosim.world.sim import wrap
 
+MARK_AT_CAR = 1.5  # [m] a mark this close counts as in reach whatever its bearing
 LOOK_AHEAD_POINTS = 120  # path points (0.25 m apart: 30 m) checked for conflicts
 PROGRESS_WINDOW = 80  # path points searched for the ego's progress each step
 TRAP_TIME = 5.0  # [s] standing still this long, not at the goal and not waiting: plan again
@@ -118,6 +119,7 @@ class PaperDriver:
         self._still_since: float | None = None
         self._blocked_since: float | None = None
         self._block_seen = -math.inf  # [s] when the route was last seen blocked
+        self._blockers: frozenset[str] = frozenset()  # ids of the cars across the route ahead
         self.corrections = 0
         self.give_up: str | None = self.plan.failure
 
@@ -175,7 +177,10 @@ class PaperDriver:
         bearing = wrap(math.atan2(rel[1], rel[0]) - s.psi)
         fc_cmd, fired = self.avoider.command(obs.sonar, self.beam_angles, bearing, s.v)
         conflict = self._conflict(obs, point)
-        in_reach = bool(np.linalg.norm(rel) <= cfg.mark_reach and abs(bearing) <= cfg.mark_fov)
+        dist = float(np.linalg.norm(rel))
+        # a mark the car stands on (the last one, at the goal; manoeuvre marks 0.5 m apart) is in
+        # reach whatever its bearing: its bearing is then meaningless, not lost
+        in_reach = dist <= MARK_AT_CAR or (dist <= cfg.mark_reach and abs(bearing) <= cfg.mark_fov)
         situation = Situation(
             t=obs.t,
             conflict=conflict,
@@ -236,21 +241,30 @@ class PaperDriver:
         bodies = rectangles(
             centres, ahead[:, 2], np.full(len(ahead), p.length), np.full(len(ahead), p.width)
         )
-        rects = cars.rects[unplanned]
+        idx = np.flatnonzero(unplanned)
         others = rectangles(
-            rects.mean(axis=1),
-            cars.headings[unplanned],
-            cars.lengths[unplanned] + 2 * BLOCK_GROW,
-            cars.widths[unplanned] + 2 * BLOCK_GROW,
+            cars.rects[idx].mean(axis=1),
+            cars.headings[idx],
+            cars.lengths[idx] + 2 * BLOCK_GROW,
+            cars.widths[idx] + 2 * BLOCK_GROW,
         )
-        return any(overlaps(body, others).any() for body in bodies)
+        hit = np.zeros(len(idx), dtype=bool)
+        for body in bodies:
+            hit |= overlaps(body, others)
+        self._blockers = frozenset(cars.ids[i] for i in idx[hit])
+        return bool(hit.any())
 
     def _wait_for_blocker(self, obs: Observation, cte: float) -> Action:
-        """Brake for a car across the route and wait; once it and everything else has stood
-        still ``BLOCK_WAIT``, plan round it."""
+        """Brake for a car across the route and wait; once the ego and the cars that block it
+        have stood still ``BLOCK_WAIT``, plan round them (a car held for the ego, waiting for it
+        in turn, would otherwise never move)."""
         s = obs.ego
-        if abs(s.v) > STOP_SPEED or obs.others.moving.any():
-            self._blocked_since = None  # still braking, or the blocker (or another car) moves
+        cars = obs.others
+        blockers_move = any(
+            m for c, m in zip(cars.ids, cars.moving, strict=True) if c in self._blockers
+        )
+        if abs(s.v) > STOP_SPEED or blockers_move:
+            self._blocked_since = None  # still braking, or a blocker moves
         elif self._blocked_since is None:
             self._blocked_since = obs.t
         elif obs.t - self._blocked_since >= BLOCK_WAIT:  # everything stands: plan round it

@@ -33,6 +33,7 @@ from planner import (
     solve_field,
 )
 from sumo_net import Bay, LotGeometry, Scenario, occupancy_grid
+from sumo_net.geometry import rasterise
 
 BACK_WALL = 0.2  # [m] thickness of the planner-only wall across the back of the goal bay
 GAP_BLOCK = 0.6  # [m] half-side of the squares closed where the route was too tight for the car
@@ -130,24 +131,18 @@ class Plan:
 
     def replan(self, start: tuple[float, float, float]) -> bool:
         """A new route from ``start``; False (the route kept) where none is found."""
-        t0 = time.perf_counter()
-        try:
-            route = self._plan(start)
-        except PlannerError:
-            return False
-        finally:
-            self.seconds += time.perf_counter() - t0
-        self.route = route
-        self.history.append(route.path)
-        self.replans += 1
-        return True
+        return self._adopt(lambda: self._plan(start))
 
     def correct(self, start: tuple[float, float, float]) -> bool:
         """A correction from a standstill near the goal: out along the car's axis and in again
         (:meth:`planner.RoutePlanner.plan_out_and_in`); False (the route kept) where none."""
+        return self._adopt(lambda: self.router.plan_out_and_in(start))
+
+    def _adopt(self, make: Callable[[], CarRoute]) -> bool:
+        """Take the route ``make`` plans (timed as planner time); False where it finds none."""
         t0 = time.perf_counter()
         try:
-            route = self.router.plan_out_and_in(start)
+            route = make()
         except PlannerError:
             return False
         finally:
@@ -279,6 +274,7 @@ def make_plan(
 
 
 MARGIN_STEPS = (0.15, 0.1, 0.05)  # [m] smaller margins tried where the wanted one does not fit
+START_GROW = 0.3  # [m] round the rectangle: cells freed where a car stands on occupied ones
 
 
 def route_checker(
@@ -296,8 +292,19 @@ def route_checker(
     for margin in (wanted, *(m for m in MARGIN_STEPS if m < wanted)):
         checker = FootprintChecker(obstacles, car, margin=margin)
         if not checker.collides(np.array([start]))[0] and not checker.collides(goals).all():
-            break
+            return checker
+    if checker.collides(np.array([start]))[0]:
+        # the car stands on cells the grid calls occupied but our collision check does not (an
+        # avoidance left it partly off the paved area, inside the lot's outline): where it stands
+        # is free, or it would have collided; free those cells, so that it can drive away
+        under = rasterise([car.rectangle(start, grow=START_GROW)], *_raster(obstacles))
+        freed = OccupancyGrid(obstacles.occupied & ~under, obstacles.resolution, obstacles.origin)
+        checker = FootprintChecker(freed, car, margin=checker.margin)
     return checker
+
+
+def _raster(grid: OccupancyGrid) -> tuple[tuple[int, int], tuple[float, float], float]:
+    return grid.occupied.shape, grid.origin, grid.resolution
 
 
 def close_cells(grid: OccupancyGrid, points: np.ndarray) -> OccupancyGrid:
