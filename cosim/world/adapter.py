@@ -95,18 +95,24 @@ class Traffic:
         return len(self.ids)
 
 
+_CORNER_X = np.array([-1.0, 1.0, 1.0, -1.0])  # local corners: rear-right, front-right,
+_CORNER_Y = np.array([-1.0, -1.0, 1.0, 1.0])  # front-left, rear-left (in half lengths / widths)
+
+
 def rectangles(
     centres: np.ndarray, headings: np.ndarray, lengths: np.ndarray, widths: np.ndarray
 ) -> np.ndarray:
-    """Oriented rectangles (n, 4, 2) from centres (n, 2), headings [rad], lengths and widths [m]."""
-    c, s = np.cos(headings), np.sin(headings)
-    hl, hw = lengths / 2.0, widths / 2.0
-    # local corners: rear-right, front-right, front-left, rear-left
-    lx = np.stack([-hl, hl, hl, -hl], axis=1)
-    ly = np.stack([-hw, -hw, hw, hw], axis=1)
-    x = centres[:, 0:1] + lx * c[:, None] - ly * s[:, None]
-    y = centres[:, 1:2] + lx * s[:, None] + ly * c[:, None]
-    return np.stack([x, y], axis=2)
+    """Oriented rectangles (n, 4, 2) from centres (n, 2), headings [rad], lengths and widths [m].
+
+    Corner = centre + R(heading) (+-length/2, +-width/2), written straight into the result
+    (a sign times a half length is exactly the negated half length)."""
+    c, s = np.cos(headings)[:, None], np.sin(headings)[:, None]
+    lx = (lengths / 2.0)[:, None] * _CORNER_X
+    ly = (widths / 2.0)[:, None] * _CORNER_Y
+    out = np.empty((len(headings), 4, 2))
+    np.subtract(centres[:, 0:1] + lx * c, ly * s, out=out[:, :, 0])
+    np.add(centres[:, 1:2] + lx * s, ly * c, out=out[:, :, 1])
+    return out
 
 
 class SumoAdapter:
@@ -252,34 +258,28 @@ class SumoAdapter:
         """
         api = self.api.vehicle
         ids = tuple(v for v in api.getIDList() if v != EGO_ID and v not in skip)
+        n = len(ids)
+        centres = np.empty((n, 2))
+        headings = np.empty(n)
+        speeds = np.empty(n)
+        lengths = np.empty(n)
+        widths = np.empty(n)
+        parked = np.zeros(n, dtype=bool)
         results = api.getAllSubscriptionResults()
-        static = self._static
-        centres: list[tuple[float, float]] = []
-        headings: list[float] = []
-        speeds: list[float] = []
-        parked: list[bool] = []
-        for vid in ids:
+        for k, vid in enumerate(ids):
             r = results.get(vid)
             if r is None:
                 r = self._subscribe(vid)
-            length = static[vid][0]
+            length, width = self._static[vid]
             fx, fy = r[VAR_POSITION]
             psi = math.radians(90.0 - r[VAR_ANGLE])
-            centres.append((fx - 0.5 * length * math.cos(psi), fy - 0.5 * length * math.sin(psi)))
-            headings.append(psi)
-            speeds.append(r[VAR_SPEED])
-            parked.append((r[VAR_STOPSTATE] & STOP_PARKING) == STOP_PARKING)
-        n = len(ids)
-        dims = np.array([static[vid] for vid in ids], dtype=float).reshape(n, 2)
-        return Traffic(
-            ids,
-            np.array(centres, dtype=float).reshape(n, 2),
-            np.array(headings, dtype=float),
-            np.array(speeds, dtype=float),
-            dims[:, 0].copy(),
-            dims[:, 1].copy(),
-            np.array(parked, dtype=bool),
-        )
+            centres[k] = fx - 0.5 * length * math.cos(psi), fy - 0.5 * length * math.sin(psi)
+            headings[k] = psi
+            speeds[k] = r[VAR_SPEED]
+            lengths[k] = length
+            widths[k] = width
+            parked[k] = (r[VAR_STOPSTATE] & STOP_PARKING) == STOP_PARKING
+        return Traffic(ids, centres, headings, speeds, lengths, widths, parked)
 
     def _subscribe(self, vid: str) -> dict[int, Any]:
         """Subscribe ``vid`` to the per-step variables; its current values."""
