@@ -153,6 +153,7 @@ class PaperDriver:
         last = self._action
         if obs.control_tick:
             self._watch_standstill(obs)
+            self._follow_traffic(obs)
             if self.give_up is None and self._still_blocked(obs):
                 self._action = self._wait_for_blocker(obs, cte)
             else:
@@ -166,7 +167,6 @@ class PaperDriver:
 
     def _decide(self, obs: Observation, point: np.ndarray, cte: float) -> Action:
         plan, s, cfg = self._plan, obs.ego, self.config
-        self._follow_traffic(obs)
         try:
             nn_cmd, mark_index, _done = self.tracker.command(s, plan.marks)
         except ControlError as exc:  # marks the tracker cannot follow: a planner fault

@@ -153,19 +153,27 @@ class Plan:
         return True
 
     def follow(
-        self, field: Field, start: tuple[float, float, float], max_length: float = math.inf
+        self,
+        field: Field,
+        start: tuple[float, float, float],
+        max_length: float = math.inf,
+        cars: np.ndarray | None = None,
     ) -> bool:
         """The route again from ``start`` on ``field`` (the field refreshed with moving cars, on
         the same raster); False (the route kept) where none is found or the new one is longer
-        than ``max_length`` [m] (a detour the long way round a car that will soon be gone)."""
-        old = self.router.field
+        than ``max_length`` [m] (a detour the long way round a car that will soon be gone).
+        ``cars`` (ny, nx): the cells of those cars' bare footprints, kept clear by the band."""
+        old, band = self.router.field, self.router.band
         self.router.field = field
+        if cars is not None:
+            self.router.band = Band(self.obstacles.with_occupied(cars), field.grid)
         try:
             route = self.router.plan(start)
         except PlannerError:
-            self.router.field = old
-            return False
-        if route.length > max_length:
+            route = None
+        finally:
+            self.router.band = band
+        if route is None or route.length > max_length:
             self.router.field = old
             return False
         self.route = route

@@ -29,6 +29,8 @@ SWEEP_TIME = 2.0  # [s] a moving car's predicted sweep along its velocity
 SWEEP_STEP = 0.5  # [s] between the sweep's footprints
 REACH = 30.0  # [m] cars farther than this from the ego are left out of the field
 DETOUR = 8.0  # [m] a refreshed route may be this much longer than the rest of the current one
+SLOW = 0.5  # [m/s] cars near the ego all slower than this: they block long, any detour up to
+DETOUR_SLOW = 1.0  # ... this share of the rest of the current route longer is taken
 
 
 class FieldRefresher:
@@ -58,8 +60,11 @@ class FieldRefresher:
     def refresh(self, plan: Plan, base: Field, obs: Observation, remaining: float) -> bool:
         """Field and route again with the cars near the ego; True where the route changed. A new
         route longer than ``remaining`` (the current one's rest [m]) + ``DETOUR`` is not taken:
-        the car that blocks the way will soon be gone, and waiting beats the long way round."""
-        extra = self._cars_mask(plan, obs)
+        the car that blocks the way will soon be gone, and waiting beats the long way round;
+        where the cars near the ego all stand or creep (slower than ``SLOW``), a detour of up to
+        ``DETOUR_SLOW`` of the rest is taken."""
+        masks = self._cars_mask(plan, obs)
+        extra, bare = masks if masks is not None else (None, None)
         if extra is None and not self._dirty:
             return False
         t0 = time.perf_counter()
@@ -68,7 +73,10 @@ class FieldRefresher:
                 base if extra is None else plan.router.field.update(plan.grid.with_occupied(extra))
             )
             pose = (obs.ego.x, obs.ego.y, obs.ego.psi)
-            changed = plan.follow(field, pose, max_length=remaining + DETOUR)
+            allowed = remaining + DETOUR
+            if self._slow(obs):
+                allowed += DETOUR_SLOW * remaining
+            changed = plan.follow(field, pose, max_length=allowed, cars=bare)
         except (NoPathError, PlannerError):
             changed = False  # e.g. the goal covered for a moment: keep the route
         spent = time.perf_counter() - t0
@@ -79,10 +87,17 @@ class FieldRefresher:
         self.most_every = max(self.most_every, self.every)
         return changed
 
-    def _cars_mask(self, plan: Plan, obs: Observation) -> np.ndarray | None:
+    def _slow(self, obs: Observation) -> bool:
+        """Whether every car that is not parked near the ego stands or creeps."""
+        cars, s = obs.others, obs.ego
+        near = ~cars.parked & (np.hypot(*(cars.centres - [s.x, s.y]).T) < REACH)
+        speed = np.hypot(*cars.velocities[near].T) if near.any() else np.zeros(0)
+        return bool(near.any() and np.all(speed < SLOW))
+
+    def _cars_mask(self, plan: Plan, obs: Observation) -> tuple[np.ndarray, np.ndarray] | None:
         """Cells (ny, nx) of the grown footprints and sweeps of the cars that are not parked and
-        near the ego; None where there are none. A car whose sweep covers the ego's own rear
-        axle is left out (it is that close: the avoider's)."""
+        near the ego, and of their bare footprints now; None where there are none, or where a
+        sweep covers the ego's own rear axle (it is that close: the avoider's)."""
         cars, s = obs.others, obs.ego
         near = ~cars.parked & (np.hypot(*(cars.centres - [s.x, s.y]).T) < REACH)
         if not near.any():
@@ -107,7 +122,8 @@ class FieldRefresher:
         col, row = grid.world_to_cell(s.x, s.y)
         if mask[row, col]:
             return None
-        return mask
+        bare = rasterise(cars.rects[idx], grid.shape, grid.origin, grid.resolution)
+        return mask, bare
 
     def summary(self) -> dict[str, float | int]:
         """Refresh entries of the run summary."""
