@@ -8,6 +8,12 @@ count in the wall time. Printed per environment: steps, episodes, wall time, ste
 simulated seconds per wall-clock second (steps x the environment's step period), our step rate
 without the resets, and the ratio of the simulated seconds per wall second, ours / HighwayEnv's.
 
+Then the world's two compiled parts against their numpy references on scenes recorded from our
+environment (the ego's states, the cars and the lot's walls of a few random episodes): the sonar
+scan (``sonar_scan`` vs ``sonar_scan_reference``, cars and walls as the world scans them) and the
+kinematic step (``step_vehicle`` vs ``step_arrays``), microseconds per call and the ratio; each
+pair is also checked to give the same bits.
+
 HighwayEnv (``highway-env``) is a benchmark-only dependency; it is not in pyproject.toml.
 """
 
@@ -17,15 +23,21 @@ import argparse
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
 
 import cosim.envs  # noqa: E402, F401  (registers parkcosim/Parking-v0)
+from control import Command, VehicleState, step_vehicle  # noqa: E402
+from control.sonar import sonar_scan, sonar_scan_reference  # noqa: E402
+from control.vehicle import step_arrays  # noqa: E402
 from cosim import RunConfig  # noqa: E402
+from cosim.world.sim import polygon_edges  # noqa: E402
 
 
 @dataclass
@@ -78,7 +90,7 @@ def make_envs() -> tuple[gym.Env, Tally, gym.Env, Tally]:
     config = RunConfig(step_length=0.1, control_period=0.1)
     ours = gym.make("parkcosim/Parking-v0", scenario="e2", config=config)
     theirs = gym.make("parking-v0")
-    hz = theirs.unwrapped.config["policy_frequency"]
+    hz = theirs.unwrapped.config["policy_frequency"]  # type: ignore[attr-defined]
     for env in (ours, theirs):
         env.reset(seed=0)
         for _ in range(20):
@@ -89,6 +101,81 @@ def make_envs() -> tuple[gym.Env, Tally, gym.Env, Tally]:
         theirs,
         Tally("highway_env parking-v0", 1.0 / hz),
     )
+
+
+Scene = tuple[VehicleState, Command, np.ndarray, np.ndarray]  # state, action, car rects, walls
+
+
+def record_scenes(env: gym.Env, n: int, seed: int) -> list[Scene]:
+    """``n`` (state, action, car rectangles, wall segments) of random episodes in ``env``."""
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    scenes: list[Scene] = []
+    while len(scenes) < n:
+        sim = env.unwrapped.sim  # type: ignore[attr-defined]
+        geometry = sim.context.geometry
+        walls = np.concatenate(
+            [
+                np.asarray(geometry.boundary_segments(), dtype=float),
+                polygon_edges([np.asarray(o, dtype=float) for o in geometry.obstacles]),
+            ]
+        )
+        a = env.action_space.sample()
+        cmd = Command(float(a[0]), float(a[1]))
+        obs = sim.step(cmd, gear=None)[0]
+        scenes.append((obs.ego, cmd, obs.others.rects, walls))
+        if sim.events.done:
+            env.reset()
+    return scenes
+
+
+def per_call_us(fn: Callable[[Scene], object], scenes: list[Scene], repeat: int) -> float:
+    """Best of ``repeat`` passes over ``scenes``: microseconds per call of ``fn``."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for scene in scenes:
+            fn(scene)
+        best = min(best, time.perf_counter() - t0)
+    return best / len(scenes) * 1e6
+
+
+def parts_table(env: gym.Env, config: RunConfig, seed: int) -> list[str]:
+    """Rows: compiled sonar and scalar kinematics against their numpy references (us/call)."""
+    scenes = record_scenes(env, 400, seed)
+    p, sonar, dt = config.vehicle, config.sonar, config.step_length
+
+    def scan(f: Callable[..., np.ndarray]) -> Callable[[Scene], np.ndarray]:
+        return lambda s: np.concatenate(
+            [f(s[0], p, s[2], None, sonar, None), f(s[0], p, None, s[3], sonar, None)]
+        )
+
+    def new_step(s: Scene) -> tuple[float, ...]:
+        v = step_vehicle(s[0], s[1], dt, p, allow_reverse=True)
+        return (v.x, v.y, v.psi, v.v, v.steer)
+
+    def old_step(s: Scene) -> tuple[float, ...]:
+        e, c = s[0], s[1]
+        out = step_arrays(
+            e.x, e.y, e.psi, e.v, e.steer, c.steer, c.accel, dt, p, allow_reverse=True
+        )
+        return tuple(float(u) for u in out)
+
+    rows = []
+    for name, ref, fast in (
+        ("sonar, cars + walls (2 scans)", scan(sonar_scan_reference), scan(sonar_scan)),
+        ("kinematic step", old_step, new_step),
+    ):
+        same = all(
+            np.array_equal(np.asarray(ref(s)).view(np.int64), np.asarray(fast(s)).view(np.int64))
+            for s in scenes
+        )
+        t_ref, t_fast = per_call_us(ref, scenes, 5), per_call_us(fast, scenes, 5)
+        rows.append(
+            f"| {name} | {t_ref:.1f} | {t_fast:.1f} | {t_ref / t_fast:.1f}x | "
+            f"{'yes' if same else 'NO'} |"
+        )
+    return rows
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -104,6 +191,7 @@ def main(argv: list[str] | None = None) -> int:
         for r in range(args.rounds):
             run_for(ours, ours_t, args.seconds, args.seed + r)
             run_for(theirs, theirs_t, args.seconds, args.seed + r)
+        parts = parts_table(ours, ours.unwrapped.config, args.seed)  # type: ignore[attr-defined]
     finally:
         ours.close()
         theirs.close()
@@ -116,6 +204,12 @@ def main(argv: list[str] | None = None) -> int:
     print(theirs_t.row())
     ratio = ours_t.sim_per_wall / theirs_t.sim_per_wall
     print(f"\nsimulated seconds per wall second, ours / HighwayEnv's: {ratio:.2f}x")
+    head = (
+        "| part (400 recorded scenes) | numpy reference [us] | compiled [us] | ratio | same bits |"
+    )
+    print("\n" + head)
+    print("|---|---|---|---|---|")
+    print("\n".join(parts))
     return 0
 
 
