@@ -107,12 +107,14 @@ class PaperDriver:
         self.supervisor = Supervisor(
             SupervisorConfig(policy="paper" if config.policy == "paper" else "smooth")
         )
-        self.refresher = FieldRefresher(config) if config.policy == "replan" else None
+        self.refresher: FieldRefresher | None = None
         self.supervisor.reset()
         self.timers = {"planner": 0.0, "controllers": 0.0}
         self.context = context
         self.plan = make_plan(context.geometry, context.scenario, context.parked, config)
         self.base_field = self.plan.field  # the field of the parked cars alone
+        if config.policy == "replan":
+            self.refresher = FieldRefresher(config, self.plan.grid.occupied.size)
         self.timers["planner"] += self.plan.seconds
         self._progress = 0
         self._action = Action(Command(0.0, 0.0))  # replaced at the first controller tick

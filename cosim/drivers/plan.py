@@ -271,7 +271,10 @@ def make_plan(
         car = car_shape(config, share)
         checker = route_checker(obstacles, car, goals, start, margin)
         route_config = RouteConfig(
-            mark_spacing=config.mark_spacing, search=SearchConfig(margin=checker.margin)
+            mark_spacing=config.mark_spacing,
+            # bounded by expansions, never by the clock: a search that a loaded machine cut
+            # short would make the same scenario and seed drive differently
+            search=SearchConfig(margin=checker.margin, max_seconds=None),
         )
         return RoutePlanner(fld, checker, car, goals, band, resolve, route_config)
 

@@ -7,8 +7,10 @@ A car enters the inflated grid as its footprint now plus a short predicted sweep
 velocity (``SWEEP_TIME``), grown like the parked cars (the ego's half-width and the safety
 margin). The field is refreshed from the last one (:meth:`planner.Field.update`, exact to the
 solve's tolerance) and the route re-planned from the ego's pose. Refreshing takes longer than a
-controller period on large lots; the refresher then refreshes every ``k`` periods, ``k`` from the
-measured cost, and the summary says which.
+controller period on large lots; the refresher then refreshes every ``k`` periods. ``k`` comes from
+the grid's size (``REFRESH_RATE`` cells per second, measured on e2: 231 k cells, field and route
+again in about 158 ms), never from the wall clock, so that the same scenario and seed give the same
+step log; the summary says ``k`` and the measured mean cost.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from sumo_net.geometry import rasterise
 SWEEP_TIME = 2.0  # [s] a moving car's predicted sweep along its velocity
 SWEEP_STEP = 0.5  # [s] between the sweep's footprints
 REACH = 30.0  # [m] cars farther than this from the ego are left out of the field
+REFRESH_RATE = 1.5e6  # [cells/s] field refresh and route again, measured on e2 (see above)
 DETOUR = 8.0  # [m] a refreshed route may be this much longer than the rest of the current one
 SLOW = 0.5  # [m/s] cars near the ego all slower than this: they block long, any detour up to
 DETOUR_SLOW = 1.0  # ... this share of the rest of the current route longer is taken
@@ -36,12 +39,12 @@ DETOUR_SLOW = 1.0  # ... this share of the rest of the current route longer is t
 class FieldRefresher:
     """Keeps one plan's field and route up to date with the cars that are not parked."""
 
-    def __init__(self, config: RunConfig) -> None:
+    def __init__(self, config: RunConfig, cells: int) -> None:
         self.config = config
         self.refreshes = 0
         self.seconds = 0.0  # [s] wall time of all refreshes
-        self.every = 1  # refresh every this many controller periods (from the measured cost)
-        self.most_every = 1
+        # refresh every this many controller periods (from the grid's size: deterministic)
+        self.every = max(1, math.ceil(cells / REFRESH_RATE / config.control_period))
         self._ticks = 0
         self._dirty = False  # the field holds cars: refresh once more when they are gone
         self._seen: frozenset[str] = frozenset()  # the cars that were near at the last look
@@ -83,8 +86,6 @@ class FieldRefresher:
         self.refreshes += 1
         self.seconds += spent
         self._dirty = extra is not None
-        self.every = max(1, math.ceil(spent / self.config.control_period))
-        self.most_every = max(self.most_every, self.every)
         return changed
 
     def _slow(self, obs: Observation) -> bool:
@@ -132,5 +133,7 @@ class FieldRefresher:
             "field_refresh_ms_mean": 1000 * self.seconds / self.refreshes
             if self.refreshes
             else 0.0,
-            "field_refresh_every_periods": self.most_every,
+            "field_refresh_every_periods": self.every,
+            "field_refresh_fits_period": self.refreshes == 0
+            or self.seconds / self.refreshes <= self.every * self.config.control_period,
         }

@@ -32,7 +32,7 @@ from cosim.world.geometry import (
     points_in_polygon,
     polygon_segments_distance,
 )
-from cosim.world.observation import Context, Events, Observation
+from cosim.world.observation import Context, Events, Observation, OtherCars
 from cosim.world.pullout import PullOut
 from cosim.world.traffic import VelocityEstimator, Yielding
 from sumo_net import BuiltScenario, Scenario, build
@@ -242,40 +242,16 @@ class ParkingSim:
 
         t_c = time.perf_counter()
         self._cars = cars = self._velocities(traffic)
-        clear, boundary_clearance, outside = ego_checks(
-            ego_rect, cars.rects, self._boundary, self._boundary_segments
-        )
-        clearance = float(clear.min()) if len(clear) else float("inf")
-        hit = np.nonzero(clear <= 0.0)[0]
-        struck = None
-        if self._obstacles:
-            to_obstacle, struck = obstacle_check(ego_rect, self._obstacles, self._obstacle_segments)
-            boundary_clearance = min(boundary_clearance, to_obstacle)
+        clearance, boundary_clearance, collided = self._collisions(ego_rect, cars)
         self.timers["checks"] += time.perf_counter() - t_c
-
         tick = self._k % cfg.steps_per_control == 0
         if tick:
-            t_c = time.perf_counter()
-            # cars and walls scanned apart: the supervisor's "too close" looks at cars only
-            # (the lot boundary is mapped, and a parked ego's nose is 0.25 m from it)
-            # every car: the compiled scan itself skips those beyond the sonar's reach
-            car_ranges = sonar_scan(self.state, params, cars.rects, None, cfg.sonar, self._rng)
-            segs = self._wall_segments
-            wall_ranges = sonar_scan(self.state, params, None, segs, cfg.sonar, self._rng)
-            self._ranges = (car_ranges, wall_ranges)
-            self.timers["sensors"] += time.perf_counter() - t_c
+            self._scan(cars)
         s = self.state
         centre = np.array([s.x, s.y]) + params.rear_to_centre * np.array(
             [math.cos(s.psi), math.sin(s.psi)]
         )
         pos_err, head_err = self._goal_errors(centre, s.psi)
-        collided = None
-        if len(hit):
-            collided = cars.ids[int(hit[0])]
-        elif outside:
-            collided = "lot boundary"
-        elif struck is not None:
-            collided = f"obstacle {struck}"
         self.events = self._end_events(collided, pos_err, head_err, no_path)
         return Observation(
             step=self._k,
@@ -292,6 +268,39 @@ class ParkingSim:
             position_error=pos_err,
             heading_error=head_err,
         )
+
+    def _collisions(self, ego_rect: np.ndarray, cars: OtherCars) -> tuple[float, float, str | None]:
+        """Clearance [m] to the nearest car and to the walls (outline and obstacle polygons), and
+        what the ego's body ``ego_rect`` (4, 2) overlaps, if anything (a car's id first)."""
+        clear, boundary_clearance, outside = ego_checks(
+            ego_rect, cars.rects, self._boundary, self._boundary_segments
+        )
+        clearance = float(clear.min()) if len(clear) else float("inf")
+        hit = np.nonzero(clear <= 0.0)[0]
+        struck = None
+        if self._obstacles:
+            to_obstacle, struck = obstacle_check(ego_rect, self._obstacles, self._obstacle_segments)
+            boundary_clearance = min(boundary_clearance, to_obstacle)
+        if len(hit):
+            return clearance, boundary_clearance, cars.ids[int(hit[0])]
+        if outside:
+            return clearance, boundary_clearance, "lot boundary"
+        if struck is not None:
+            return clearance, boundary_clearance, f"obstacle {struck}"
+        return clearance, boundary_clearance, None
+
+    def _scan(self, cars: OtherCars) -> None:
+        """Both sonar scans of a controller tick. Cars and walls are scanned apart: the
+        supervisor's "too close" looks at cars only (the lot boundary is mapped, and a parked
+        ego's nose is 0.25 m from it); every car is given, the compiled scan itself skips those
+        beyond the sonar's reach."""
+        t_c = time.perf_counter()
+        cfg, params = self.config, self.config.vehicle
+        car_ranges = sonar_scan(self.state, params, cars.rects, None, cfg.sonar, self._rng)
+        segs = self._wall_segments
+        wall_ranges = sonar_scan(self.state, params, None, segs, cfg.sonar, self._rng)
+        self._ranges = (car_ranges, wall_ranges)
+        self.timers["sensors"] += time.perf_counter() - t_c
 
     def _goal_errors(self, centre: np.ndarray, psi: float) -> tuple[float, float]:
         """Body-centre distance [m] and heading error [rad] to the nearest allowed goal pose."""

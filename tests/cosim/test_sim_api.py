@@ -83,3 +83,14 @@ def test_an_action_with_give_up_ends_the_run_as_no_path_once_stopped():
     assert raw.summary["outcome"] == "no_path"
     assert raw.summary["no_path_reason"] == "test: nothing drivable"
     assert raw.summary["steps"] == 2  # said at step 0 (standing still), ended at step 1
+
+
+def test_replan_policy_is_deterministic_and_says_how_often_it_refreshed():
+    # the refresh period comes from the grid's size, never from the wall clock
+    config = RunConfig(seed=0, policy="replan")
+    a = run_scenario(builtin_scenario("e2"), config)
+    b = run_scenario(builtin_scenario("e2"), config)
+    assert a.steps == b.steps
+    s = a.summary
+    assert s["outcome"] == "reached_goal" and s["switches"] <= 2
+    assert s["field_refreshes"] >= 1 and s["field_refresh_every_periods"] >= 1
