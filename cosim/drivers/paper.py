@@ -353,7 +353,16 @@ class PaperDriver:
         s = obs.ego
         if self.tracker.done and obs.position_error < CORRECT_NEAR:
             t_p = time.perf_counter()
-            ok = self._plan.correct((s.x, s.y, s.psi))
+            pose = (s.x, s.y, s.psi)
+            ok = self._plan.correct(pose)
+            if not ok:  # e.g. the car stands closer to a neighbour than the plan's margin: a
+                # fresh plan from here frees the cells under it (see plan.route_checker)
+                ctx = self.context
+                fresh = make_plan(ctx.geometry, ctx.scenario, ctx.parked, self.config, start=pose)
+                if fresh.correct(pose):
+                    fresh.seconds += self._plan.seconds
+                    self.plan, self.base_field = fresh, fresh.field
+                    ok = True
             spent = time.perf_counter() - t_p
             self.timers["planner"] += spent
             self.timers["controllers"] -= spent
