@@ -19,10 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from planner import _kernels as K
-from planner.solvers import Problem, Solution
+from planner.solvers import Problem, Solution, peel
 
 
 class FastMultigrid:
@@ -144,60 +143,8 @@ def solve_peeled_fast(
     est = w.copy()
     w[~good] = np.inf
     deep = problem.unknown & ~good
-    its, peeled_ok, res = peel(w, est, deep, tol, max_iter, floor, max_levels)
+    its, peeled_ok, peeled_res = peel(w, est, deep, tol, max_iter, floor, max_levels, mg_pcg_fast)
+    res = 0.0 if peeled_res is None else peeled_res
     total_its += its
     left = K.descent_defects(w, problem.unknown)
     return Solution(w, "W", total_its, bool(converged and peeled_ok and not left.any()), res)
-
-
-def peel(
-    w: NDArray[np.float64],
-    est: NDArray[np.float64],
-    deep: NDArray[np.bool_],
-    tol: float,
-    max_iter: int,
-    floor: float,
-    max_levels: int,
-) -> tuple[int, bool, float]:
-    """Peeling rounds in place on ``w`` (inf on ``deep`` cells on entry, all finite on exit).
-
-    Each connected deep region is solved in its bounding box plus a ring as a Dirichlet problem
-    with boundary values scaled so that the largest is 1, warm-started from ``est``; its cells with
-    V >= ``floor`` are accepted, the rest go to the next round. Returns (iterations, converged,
-    last residual).
-    """
-    total_its = 0
-    converged = True
-    res = 0.0
-    rounds = 0
-    while deep.any() and rounds < max_levels:
-        rounds += 1
-        last = rounds == max_levels
-        labels, _ = ndimage.label(deep)
-        new_deep = np.zeros_like(deep)
-        for k, (sj, si) in enumerate(ndimage.find_objects(labels), start=1):
-            j0, j1, i0, i1 = sj.start - 1, sj.stop + 1, si.start - 1, si.stop + 1
-            sub_deep = labels[j0:j1, i0:i1] == k
-            sub_w = w[j0:j1, i0:i1]
-            fixed = ~sub_deep
-            pd = np.pad(sub_deep, 1)
-            near = pd[2:, 1:-1] | pd[:-2, 1:-1] | pd[1:-1, 2:] | pd[1:-1, :-2]
-            b = near & fixed & np.isfinite(sub_w)
-            if not b.any():
-                continue
-            w_ref = float(sub_w[b].min())
-            sv = np.zeros(sub_deep.shape)
-            sv[b] = np.exp(w_ref - sub_w[b])
-            sub_est = est[j0:j1, i0:i1]
-            warm = sub_deep & np.isfinite(sub_est)
-            sv[warm] = np.exp(np.minimum(w_ref - sub_est[warm], 0.0))
-            its, res = mg_pcg_fast(sv, fixed, tol, max_iter)
-            total_its += its
-            converged = converged and res < tol
-            ok = sub_deep & ((sv > 0.0) if last else (sv >= floor))
-            sub_w[ok] = w_ref - np.log(sv[ok])
-            positive = sub_deep & (sv > 0.0)
-            sub_est[positive] = w_ref - np.log(sv[positive])
-            new_deep[j0:j1, i0:i1] |= sub_deep & ~ok
-        deep = new_deep
-    return total_its, converged, res

@@ -7,6 +7,7 @@ keeps the tiny values far from the goal that U rounds to exactly 1.0; W = -log V
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -320,6 +321,35 @@ def solve_peeled(
     est = w.copy()  # estimates of W below the floor: the warm start of the next round
     w[~good] = np.inf
     deep = problem.unknown & ~good
+    its, peeled_ok, peeled_res = peel(w, est, deep, tol, max_iter, floor, max_levels)
+    total_its += its
+    converged = converged and peeled_ok
+    res = res if peeled_res is None else peeled_res
+    bad = K.descent_defects(w, problem.unknown)
+    return Solution(w, "W", total_its, bool(converged and not bad.any()), float(res))
+
+
+def peel(
+    w: NDArray[np.float64],
+    est: NDArray[np.float64],
+    deep: NDArray[np.bool_],
+    tol: float,
+    max_iter: int,
+    floor: float,
+    max_levels: int,
+    pcg: Callable[..., tuple[int, float]] | None = None,
+) -> tuple[int, bool, float | None]:
+    """Peeling rounds in place on ``w`` (inf on ``deep`` cells on entry, all finite on exit).
+
+    Each connected deep region is solved in its bounding box plus a ring as a Dirichlet problem
+    with boundary values scaled so that the largest is 1, warm-started from ``est``, by ``pcg``
+    (default :func:`mg_pcg`); its cells with V >= ``floor`` are accepted, the rest go to the next
+    round. Returns (iterations, converged, the last residual or None where nothing was solved).
+    """
+    pcg = mg_pcg if pcg is None else pcg
+    total_its = 0
+    converged = True
+    res: float | None = None
     rounds = 0
     while deep.any() and rounds < max_levels:
         rounds += 1
@@ -344,7 +374,7 @@ def solve_peeled(
             sub_est = est[j0:j1, i0:i1]
             warm = sub_deep & np.isfinite(sub_est)
             sv[warm] = np.exp(np.minimum(w_ref - sub_est[warm], 0.0))
-            its, res = mg_pcg(sv, fixed, tol, max_iter)
+            its, res = pcg(sv, fixed, tol, max_iter)
             total_its += its
             converged = converged and res < tol
             ok = sub_deep & ((sv > 0.0) if last else (sv >= floor))
@@ -353,5 +383,4 @@ def solve_peeled(
             sub_est[positive] = w_ref - np.log(sv[positive])
             new_deep[j0:j1, i0:i1] |= sub_deep & ~ok
         deep = new_deep
-    bad = K.descent_defects(w, problem.unknown)
-    return Solution(w, "W", total_its, bool(converged and not bad.any()), float(res))
+    return total_its, converged, res

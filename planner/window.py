@@ -43,6 +43,7 @@ from scipy import ndimage
 
 from planner import _kernels as K
 from planner import fastsolve as F
+from planner import solvers as S
 from planner.errors import NoPathError, PlannerError
 from planner.field import _DEFAULT_TOL, Field, solve_field
 from planner.grid import OccupancyGrid
@@ -172,7 +173,8 @@ def solve_window(
     goal_mask[gj, gi] = True
     w, est = _boundary_values(grid, coarse, window, goal_mask)
     deep = np.pad(window & ~goal_mask, 1)
-    its, ok, res = F.peel(w, est, deep, tol_v, 200, FLOOR, 400)
+    its, ok, peeled_res = S.peel(w, est, deep, tol_v, 200, FLOOR, 400, F.mg_pcg_fast)
+    res = 0.0 if peeled_res is None else peeled_res
     w = w[1:-1, 1:-1]
     reachable = _descending_cells(w, (window | goal_mask) & np.isfinite(w), goal_mask)
     si, sj = grid.world_to_cell(*start)
