@@ -10,8 +10,9 @@ from numpy.typing import NDArray
 from planner.errors import PlannerError
 
 
-def _arc_length(path: NDArray[np.float64]) -> NDArray[np.float64]:
-    seg = np.hypot(*np.diff(path, axis=0).T)
+def arc_length(path: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cumulative arc length [m] at each point of a path (k, 2+): 0 at the first."""
+    seg = np.hypot(*np.diff(np.asarray(path)[:, :2], axis=0).T)
     return np.concatenate([[0.0], np.cumsum(seg)])
 
 
@@ -37,7 +38,7 @@ def orientation_marks(path: NDArray[np.float64], spacing: float = 2.0) -> NDArra
     p = p[keep]
     if len(p) < 2:
         raise PlannerError("path has zero length (all points equal); nothing to mark")
-    s_path = _arc_length(p)
+    s_path = arc_length(p)
     total = float(s_path[-1])
     n_reg = int(math.floor(total / spacing))
     s = spacing * np.arange(1, n_reg + 1, dtype=float)

@@ -33,7 +33,7 @@ from planner.field import Field
 from planner.footprint import CarShape, FootprintChecker
 from planner.heuristic import field_cost_to_go
 from planner.manoeuvre import Manoeuvre, SearchConfig, plan_manoeuvre
-from planner.marks import orientation_marks
+from planner.marks import arc_length, orientation_marks
 
 FloatArray = NDArray[np.float64]
 #: ``resolve(blocked)`` → a field solved with the points ``blocked`` (n, 2) [m] made obstacles.
@@ -116,7 +116,7 @@ class _TooTight(Exception):
 
 def path_curvature(poses: FloatArray, window: float = 1.0) -> FloatArray:
     """Curvature [1/m] along poses (k, 3): heading change over ``window`` [m] of arc length."""
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poses[:, :2], axis=0).T))])
+    s = arc_length(poses)
     psi = np.unwrap(poses[:, 2])
     lo = np.searchsorted(s, s - window / 2)
     hi = np.minimum(np.searchsorted(s, s + window / 2), len(s) - 1)
@@ -139,12 +139,12 @@ def _wrap(a: float) -> float:
 
 def _cut(route: FloatArray, before_end: float) -> int:
     """Index of the route point ``before_end`` [m] of arc length before its end (0 if shorter)."""
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))])
+    s = arc_length(route)
     return int(np.searchsorted(s, s[-1] - before_end))
 
 
 def _at_distance(route: FloatArray, distance: float) -> int:
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))])
+    s = arc_length(route)
     return min(int(np.searchsorted(s, distance)), len(route) - 1)
 
 
@@ -282,7 +282,7 @@ class RoutePlanner:
         sharp = sharp[sharp > join]
         if not len(sharp):
             return []
-        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poses[:, :2], axis=0).T))])
+        s = arc_length(poses)
         out: list[tuple[int, int]] = []
         for i in sharp:
             lo = int(np.searchsorted(s, s[i] - cfg.bend_margin))
@@ -348,7 +348,7 @@ def manoeuvre_marks(m: Manoeuvre, spacing: float) -> FloatArray:
     end (the cusps), heading the car faces [rad], gear."""
     out = []
     for poses, gear in m.segments():
-        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poses[:, :2], axis=0).T))])
+        s = arc_length(poses)
         if s[-1] <= 1e-9:
             continue
         n = max(int(math.floor(s[-1] / spacing)), 1)

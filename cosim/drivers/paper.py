@@ -51,6 +51,7 @@ from cosim.world.adapter import rectangles
 from cosim.world.geometry import overlaps, path_progress, polygon_distances
 from cosim.world.observation import Context, Observation
 from cosim.world.sim import wrap
+from planner.marks import arc_length
 
 MARK_AT_CAR = 1.5  # [m] a mark this close counts as in reach whatever its bearing
 LOOK_AHEAD_POINTS = 120  # path points (0.25 m apart: 30 m) checked for conflicts
@@ -62,6 +63,7 @@ GIVE_UP_BRAKE = 4.0  # [m/s^2]
 UNPLANNED_REACH = 15.0  # [m] standing cars this close that are not parked join a trap's new plan
 UNPLANNED_GROW = 0.6  # [m] such a car's rectangle is grown by this on every side
 BLOCK_LOOK = 12.0  # [m] of route ahead checked for cars that are not in the plan
+BLOCK_POSES = 200  # route poses (about 0.1 m apart in manoeuvres) that hold BLOCK_LOOK
 BLOCK_GROW = 0.3  # [m] they are grown by this for that check
 CORRECT_NEAR = 2.0  # [m] out of marks this close to the goal: a correction out and in again
 BLOCK_CLEAR = 1.0  # [s] free of blockers before driving on
@@ -209,8 +211,7 @@ class PaperDriver:
         if flags[min(self.tracker.mark_index, len(flags) - 1)] or not self.refresher.due(obs):
             return
         t_p = time.perf_counter()
-        poses = self._plan.current.poses[self._progress :]
-        remaining = float(np.hypot(*np.diff(poses[:, :2], axis=0).T).sum())
+        remaining = float(arc_length(self._plan.current.poses[self._progress :])[-1])
         if self.refresher.refresh(self._plan, self.base_field, obs, remaining):
             self._progress = 0
         spent = time.perf_counter() - t_p
@@ -232,10 +233,9 @@ class PaperDriver:
         unplanned = ~cars.parked
         if not unplanned.any():
             return False
-        route = self._plan.current
-        poses = route.poses[self._progress :]
-        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(poses[:, :2], axis=0).T))])
-        ahead = poses[: int(np.searchsorted(s, BLOCK_LOOK)) + 1 : 2]
+        # BLOCK_LOOK of route lies well within the next BLOCK_POSES poses
+        poses = self._plan.current.poses[self._progress : self._progress + BLOCK_POSES]
+        ahead = poses[: int(np.searchsorted(arc_length(poses), BLOCK_LOOK)) + 1 : 2]
         if not len(ahead):
             return False
         p, off = self.params, self.params.rear_to_centre
@@ -355,14 +355,6 @@ class PaperDriver:
             t_p = time.perf_counter()
             pose = (s.x, s.y, s.psi)
             ok = self._plan.correct(pose)
-            if not ok:  # e.g. the car stands closer to a neighbour than the plan's margin: a
-                # fresh plan from here frees the cells under it (see plan.route_checker)
-                ctx = self.context
-                fresh = make_plan(ctx.geometry, ctx.scenario, ctx.parked, self.config, start=pose)
-                if fresh.correct(pose):
-                    fresh.seconds += self._plan.seconds
-                    self.plan, self.base_field = fresh, fresh.field
-                    ok = True
             spent = time.perf_counter() - t_p
             self.timers["planner"] += spent
             self.timers["controllers"] -= spent

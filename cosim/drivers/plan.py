@@ -69,7 +69,8 @@ class Plan:
         self,
         grid: OccupancyGrid,
         obstacles: OccupancyGrid,
-        routers: Callable[[int], RoutePlanner],
+        routers: Callable[[int, tuple[float, float, float]], RoutePlanner],
+        start: tuple[float, float, float],
         rungs: int,
         goals: np.ndarray,
         goal_names: tuple[str, ...],
@@ -77,10 +78,13 @@ class Plan:
     ) -> None:
         self.grid = grid  # inflated by the ego's half-width and the safety margin
         self.obstacles = obstacles  # true obstacles: the car's rectangle is checked on it
-        self._routers = routers  # rung -> the route planner of that (margin, steer share)
+        # (rung, start) -> the route planner of that (margin, steer share), its footprint check
+        # made for that start (see route_checker)
+        self._routers = routers
         self.rungs = rungs
         self.rung = 0  # the rung the current route was planned on (never goes back up)
-        self.router = routers(0)
+        self._start = start
+        self.router = routers(0, start)
         self.wheel_lock = wheel_lock  # [rad] the car's own steering limit
         self.goals = goals  # (n, 3) rear-axle goal poses
         self.goal_names = goal_names  # "nose-in" / "back-in", one per goal
@@ -88,7 +92,6 @@ class Plan:
         self.seconds = 0.0  # [s] planner wall time, replans included
         self.replans = 0
         self.route: CarRoute | None = None
-        self.history: list[np.ndarray] = []  # every path this plan had, the first one first
 
     @property
     def field(self) -> Field:
@@ -123,7 +126,6 @@ class Plan:
         t0 = time.perf_counter()
         try:
             self.route = self._plan(start)
-            self.history.append(self.route.path)
         except NoPathError as exc:
             self.failure = str(exc)
         finally:
@@ -135,8 +137,27 @@ class Plan:
 
     def correct(self, start: tuple[float, float, float]) -> bool:
         """A correction from a standstill near the goal: out along the car's axis and in again
-        (:meth:`planner.RoutePlanner.plan_out_and_in`); False (the route kept) where none."""
+        (:meth:`planner.RoutePlanner.plan_out_and_in`); False (the route kept) where none.
+
+        Where that fails (e.g. the car stands closer to something than the plan's margin, so its
+        start is in collision), the route planners are made again for this start, from the first
+        rung on, as :func:`make_plan` does (:func:`route_checker` frees the cells under the car),
+        and the correction is tried once more."""
+        if self._adopt(lambda: self.router.plan_out_and_in(start)):
+            return True
+        self._restart(start)
         return self._adopt(lambda: self.router.plan_out_and_in(start))
+
+    def _restart(self, start: tuple[float, float, float]) -> None:
+        """Route planners made again for ``start``, from the first rung on, settled on the rung
+        a route from ``start`` is found on (the last one where none is)."""
+        self._start = start
+        self.rung = 0
+        self.router = self._routers(0, start)
+        try:
+            self._plan(start)
+        except NoPathError:
+            pass
 
     def _adopt(self, make: Callable[[], CarRoute]) -> bool:
         """Take the route ``make`` plans (timed as planner time); False where it finds none."""
@@ -148,7 +169,6 @@ class Plan:
         finally:
             self.seconds += time.perf_counter() - t0
         self.route = route
-        self.history.append(route.path)
         self.replans += 1
         return True
 
@@ -177,7 +197,6 @@ class Plan:
             self.router.field = old
             return False
         self.route = route
-        self.history.append(route.path)
         return True
 
     def _plan(self, start: tuple[float, float, float]) -> CarRoute:
@@ -189,7 +208,7 @@ class Plan:
                 if self.rung + 1 >= self.rungs:
                     raise
                 self.rung += 1
-                self.router = self._routers(self.rung)
+                self.router = self._routers(self.rung, self._start)
 
     def summary(self) -> dict[str, Any]:
         """Planner entries of the run summary."""
@@ -265,7 +284,7 @@ def make_plan(
     band = Band(obstacles, grid)
     rungs = plan_rungs(config)
 
-    def router(rung: int) -> RoutePlanner:
+    def router(rung: int, start: tuple[float, float, float]) -> RoutePlanner:
         """The route planner of one (margin, steer share) rung."""
         margin, share = rungs[rung]
         car = car_shape(config, share)
@@ -278,7 +297,7 @@ def make_plan(
         )
         return RoutePlanner(fld, checker, car, goals, band, resolve, route_config)
 
-    plan = Plan(grid, obstacles, router, len(rungs), goals, names, config.vehicle.max_steer)
+    plan = Plan(grid, obstacles, router, start, len(rungs), goals, names, config.vehicle.max_steer)
     plan.seconds = time.perf_counter() - t0
     plan.set_start(start)
     return plan
@@ -322,7 +341,10 @@ def close_cells(grid: OccupancyGrid, points: np.ndarray) -> OccupancyGrid:
     """``grid`` with squares of half-side ``GAP_BLOCK`` round ``points`` (n, 2) [m] occupied."""
     closed = grid.occupied.copy()
     reach = int(math.ceil(GAP_BLOCK / grid.resolution))
+    xmin, xmax, ymin, ymax = grid.extent
     for x, y in points:
+        if not (xmin <= x < xmax and ymin <= y < ymax):
+            continue  # the band can push a route's point off the grid's edge: nothing to close
         i, j = grid.world_to_cell(float(x), float(y))  # (column, row)
         closed[max(j - reach, 0) : j + reach + 1, max(i - reach, 0) : i + reach + 1] = True
     return OccupancyGrid(closed, grid.resolution, grid.origin)

@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 
+from control import VehicleParams, VehicleState, footprint  # noqa: E402
 from cosim.world.adapter import rectangles  # noqa: E402
 
 if TYPE_CHECKING:
@@ -293,16 +294,9 @@ def _navigation_figure(
 
 def _ego_rectangle(x: float, y: float, psi: float, summary: dict[str, Any]) -> np.ndarray:
     """(4, 2) the ego's body at one step's rear-axle pose (the run's vehicle, else the default)."""
-    v = summary.get("vehicle_m") or {}
-    wheelbase = v.get("wheelbase", 2.7)
-    front, rear, width = (
-        v.get("front_overhang", 0.9),
-        v.get("rear_overhang", 0.9),
-        v.get("width", 1.8),
+    return footprint(
+        VehicleState(x, y, psi, 0.0, 0.0), VehicleParams(**summary.get("vehicle_m", {}))
     )
-    length = wheelbase + front + rear
-    c = np.array([x, y]) + (length / 2 - rear) * np.array([np.cos(psi), np.sin(psi)])
-    return rectangles(c[None], np.array([psi]), np.array([length]), np.array([width]))[0]
 
 
 def _gear_marks(ax: Axes, steps: pd.DataFrame, summary: dict[str, Any]) -> None:
@@ -414,7 +408,6 @@ def loss_curve(losses: list[float], out: Path, title: str = "NN tracker training
 
 
 def _rects_from_tracks(rows: pd.DataFrame) -> np.ndarray:
-    from cosim.world.adapter import rectangles
 
     if len(rows) == 0:
         return np.zeros((0, 4, 2))

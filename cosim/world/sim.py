@@ -226,15 +226,17 @@ class ParkingSim:
         sim.step()
         self.timers["sumo"] += time.perf_counter() - t_s
         self._k += 1
-        obs = self._sense(no_path=give_up)
+        obs = self._sense(no_path=give_up, ego_rect=ego_rect)
         return obs, self.events
 
-    def _sense(self, no_path: str | None) -> Observation:
-        """Read SUMO and the ego's surroundings at the current step; set ``self.events``."""
+    def _sense(self, no_path: str | None, ego_rect: np.ndarray | None = None) -> Observation:
+        """Read SUMO and the ego's surroundings at the current step; set ``self.events``.
+        ``ego_rect``: the ego's footprint at its current state, where the caller has it."""
         cfg, sim, params = self.config, self.adapter, self.config.vehicle
         t_s = time.perf_counter()
         t = sim.time - self._t0
-        ego_rect = footprint(self.state, params)
+        if ego_rect is None:
+            ego_rect = footprint(self.state, params)
         for po in self._pullouts:
             po.update(sim, t, ego_rect)
         traffic = sim.traffic(skip={p.twin_id for p in self._pullouts if p.hidden})
