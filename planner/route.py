@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -227,6 +227,26 @@ class RoutePlanner:
                     continue
                 return self._assemble(field_path, [out, back_in], whole=True)
         raise last or NoPathError("no free pose to back out to from here: the car is boxed in")
+
+    def plan_to(
+        self,
+        start: ArrayLike,
+        goals: ArrayLike,
+        checker: FootprintChecker | None = None,
+        max_expansions: int = 20_000,
+    ) -> CarRoute:
+        """One manoeuvre from ``start`` to the first of ``goals`` (k, 3) it reaches: poses that
+        are not the route's goals (a place to wait at, say), unguided by the field, its
+        rectangle checked by ``checker`` (default: the route's). NoPathError where none."""
+        cfg = replace(
+            self.config.search,
+            separate_goals=False,
+            max_expansions=max_expansions,
+            margin=(checker or self.checker).margin,
+        )
+        s = np.asarray(start, dtype=float)[:3]
+        m = plan_manoeuvre(s, goals, checker or self.checker, self.car, cfg)
+        return self._assemble(np.array([s[:2], s[:2]]), [m], whole=True)
 
     def _join_index(self, start: FloatArray, poses: FloatArray) -> int:
         """Where the route is joined: 0 if the car at ``start`` can drive on along it, else the

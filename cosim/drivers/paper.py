@@ -45,6 +45,7 @@ from control import (
 from control.pursuit import MarkTracker
 from cosim.config import RunConfig
 from cosim.drivers.base import Action, DriverRecord
+from cosim.drivers.makeway import MakingWay
 from cosim.drivers.plan import Plan, make_plan
 from cosim.drivers.refresh import FieldRefresher
 from cosim.world.adapter import rectangles
@@ -69,6 +70,10 @@ CORRECT_NEAR = 2.0  # [m] out of marks this close to the goal: a correction out 
 BLOCK_CLEAR = 1.0  # [s] free of blockers before driving on
 BLOCK_WAIT = 3.0  # [s] standing behind a car that blocks the route, all still, before planning
 # round it
+BLOCKER_MOVING = 0.3  # [m/s] a blocker creeping slower than this counts as standing
+MAX_MAKE_WAYS = 4  # manoeuvres making room for cars that wait for the ego, per run
+REJOIN_REASONS = ("marks_lost", "off_path")  # the avoider holds on only for these: join again
+REJOIN_PERIOD = 1.0  # [s] between two such joins
 
 
 def make_tracker(name: str, params: VehicleParams) -> MarkTracker:
@@ -125,6 +130,9 @@ class PaperDriver:
         self._block_seen = -math.inf  # [s] when the route was last seen blocked
         self._blockers: frozenset[str] = frozenset()  # ids of the cars across the route ahead
         self.corrections = 0
+        self.make_ways = 0  # manoeuvres that made room for a car waiting for the ego
+        self._making_way: MakingWay | None = None
+        self._rejoined = -math.inf  # [s] when the route was last joined again after avoiding
         self.give_up: str | None = self.plan.failure
 
     @property
@@ -155,7 +163,9 @@ class PaperDriver:
         point = np.array([s.x, s.y])
         self._progress, cte = path_progress(self.path, point, self._progress, PROGRESS_WINDOW)
         last = self._action
-        if obs.control_tick:
+        if obs.control_tick and self._making_way is not None:
+            self._action = self._make_room(obs, point, cte)
+        elif obs.control_tick:
             self._watch_standstill(obs)
             self._follow_traffic(obs)
             if self.give_up is None and self._still_blocked(obs):
@@ -197,7 +207,12 @@ class PaperDriver:
         )
         was = self.supervisor.target
         cmd, decision = self.supervisor.step(situation, nn_cmd, fc_cmd, cfg.control_period)
-        if was == "FC" and self.supervisor.target == "NN" and cfg.replans:
+        handback = was == "FC" and self.supervisor.target == "NN"
+        # the avoider is done but the route is out of its reach: join it again from here
+        rejoin = decision.reason in REJOIN_REASONS and obs.t - self._rejoined >= REJOIN_PERIOD
+        if cfg.replans and (handback or rejoin):
+            self._rejoined = obs.t if rejoin else self._rejoined
+            self._making_way = None  # the avoider took over: the way to the goal again
             self._replan(s.x, s.y, s.psi)
         record = _record(decision, mark_index, cte, conflict, nn_cmd, fc_cmd, fired)
         return Action(cmd, record, gear=gear)
@@ -262,16 +277,18 @@ class PaperDriver:
         in turn, would otherwise never move)."""
         s = obs.ego
         cars = obs.others
+        speeds = np.linalg.norm(cars.velocities, axis=1)
         blockers_move = any(
-            m for c, m in zip(cars.ids, cars.moving, strict=True) if c in self._blockers
+            v > BLOCKER_MOVING for c, v in zip(cars.ids, speeds, strict=True) if c in self._blockers
         )
         if abs(s.v) > STOP_SPEED or blockers_move:
             self._blocked_since = None  # still braking, or a blocker moves
         elif self._blocked_since is None:
             self._blocked_since = obs.t
-        elif obs.t - self._blocked_since >= BLOCK_WAIT:  # everything stands: plan round it
-            self._blocked_since = None
-            self._replan_around(obs)
+        elif obs.t - self._blocked_since >= BLOCK_WAIT:  # everything stands: make room for a
+            self._blocked_since = None  # car waiting for the ego, or plan round them
+            if not (self._blockers & obs.yielding.keys() and self._make_way(obs)):
+                self._replan_around(obs)
         record = DriverRecord(
             mode="FC", blend=1.0, reason="wait", mark_index=self.tracker.mark_index,
             cross_track_error=cte, conflict=True,
@@ -318,7 +335,7 @@ class PaperDriver:
                 f"still {obs.position_error:.2f} m and {math.degrees(obs.heading_error):.0f} deg "
                 f"off the goal after {MAX_CORRECTIONS} corrections"
             )
-        elif not self._correct(obs):
+        elif not (self._correct(obs) or self._make_way(obs)):
             self.give_up = "no drivable route from where the car stands"
         else:
             self.supervisor.reset()  # a new route: the tracker drives it from a standstill
@@ -364,27 +381,81 @@ class PaperDriver:
                 return True
         return self._replan_around(obs)
 
+    def _standing_near(self, obs: Observation) -> np.ndarray:
+        """Which cars (bool (n,)) stand within ``UNPLANNED_REACH`` of the ego and are not
+        parked (so not in the plan): a car that pulled out and waits in the aisle, say."""
+        cars, s = obs.others, obs.ego
+        near = np.hypot(*(cars.centres - [s.x, s.y]).T) < UNPLANNED_REACH
+        return np.asarray(~cars.parked & ~cars.moving & near)
+
+    def _grown(self, obs: Observation, which: np.ndarray) -> np.ndarray:
+        """Rectangles (k, 4, 2) of the cars ``which`` (bool (n,)), grown by ``UNPLANNED_GROW``:
+        they may move on (less where the ego already stands closer: it must be free to drive
+        away)."""
+        cars = obs.others
+        gap = polygon_distances(footprint(obs.ego, self.params), cars.rects[which])
+        grow = np.clip(gap - 0.1, 0.0, UNPLANNED_GROW)
+        return rectangles(
+            cars.centres[which],
+            cars.headings[which],
+            cars.lengths[which] + 2 * grow,
+            cars.widths[which] + 2 * grow,
+        )
+
+    def _make_way(self, obs: Observation) -> bool:
+        """Make room for the cars waiting for the ego (see :mod:`cosim.drivers.makeway`): a
+        manoeuvre to a pose out of their way, clear of the cars standing near; False where the
+        world says none waits, or no such pose is reached."""
+        if not obs.yielding or self.make_ways >= MAX_MAKE_WAYS:
+            return False
+        s = obs.ego
+        t_p = time.perf_counter()
+        keep_out = np.concatenate(list(obs.yielding.values()))
+        standing = self._grown(obs, self._standing_near(obs))
+        ok = self._plan.make_way((s.x, s.y, s.psi), keep_out, standing)
+        spent = time.perf_counter() - t_p
+        self.timers["planner"] += spent
+        self.timers["controllers"] -= spent
+        if ok:
+            self.make_ways += 1
+            self._making_way = MakingWay(frozenset(obs.yielding))
+            self._progress = 0
+            self.tracker.reset()
+            self.supervisor.reset()
+        return ok
+
+    def _make_room(self, obs: Observation, point: np.ndarray, cte: float) -> Action:
+        """Making room: drive to the pose, wait there until the cars have gone, then a new
+        route to the goal (see :class:`MakingWay`)."""
+        way = self._making_way
+        assert way is not None
+        if not self.tracker.done:
+            return self._decide(obs, point, cte)
+        near = self._standing_near(obs)
+        standing = {c for c, m in zip(obs.others.ids, near, strict=True) if m}
+        if way.done_waiting(obs.t, set(obs.yielding), standing):
+            self._making_way = None
+            if not self._replan_around(obs):
+                self.give_up = "no drivable route from where the car made room"
+            self.supervisor.reset()
+            return self._decide(obs, point, cte)
+        s = obs.ego
+        record = DriverRecord(
+            mode="FC", blend=1.0, reason="wait", mark_index=self.tracker.mark_index,
+            cross_track_error=cte, conflict=True,
+        )  # fmt: skip
+        return Action(Command(s.steer, -self.params.max_decel), record, gear=self.tracker.gear)
+
     def _replan_around(self, obs: Observation) -> bool:
         """From a standstill: a new plan that also knows the cars standing near the ego that are
         not parked (a car that pulled out and waits in the aisle), or the same field again."""
-        cars, s = obs.others, obs.ego
-        near = np.hypot(*(cars.centres - [s.x, s.y]).T) < UNPLANNED_REACH
-        standing = ~cars.parked & ~cars.moving & near
+        s = obs.ego
+        standing = self._standing_near(obs)
         if not standing.any():
             return self._replan(s.x, s.y, s.psi)
         t_p = time.perf_counter()
         ctx = self.context
-        # a car that is not parked may move on: it is kept clear by UNPLANNED_GROW more (less
-        # where the ego already stands closer: it must be free to drive away)
-        gap = polygon_distances(footprint(s, self.params), cars.rects[standing])
-        grow = np.clip(gap - 0.1, 0.0, UNPLANNED_GROW)
-        grown = rectangles(
-            cars.centres[standing],
-            cars.headings[standing],
-            cars.lengths[standing] + 2 * grow,
-            cars.widths[standing] + 2 * grow,
-        )
-        solid = np.concatenate([ctx.parked, grown])
+        solid = np.concatenate([ctx.parked, self._grown(obs, standing)])
         plan = make_plan(ctx.geometry, ctx.scenario, solid, self.config, start=(s.x, s.y, s.psi))
         spent = time.perf_counter() - t_p
         self.timers["planner"] += spent
@@ -419,6 +490,7 @@ class PaperDriver:
             **plan.summary(),
             "manoeuvre_seconds": route.manoeuvre_seconds if route is not None else 0.0,
             "corrections": self.corrections,
+            "made_way": self.make_ways,
             "no_path_detail": self.give_up,
             **(self.refresher.summary() if self.refresher is not None else {}),
         }

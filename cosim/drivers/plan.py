@@ -12,11 +12,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from cosim.config import RunConfig
+from cosim.drivers.makeway import BATCH, candidate_poses
 from cosim.world.adapter import rectangles
 from planner import (
     Band,
@@ -147,6 +150,26 @@ class Plan:
             return True
         self._restart(start)
         return self._adopt(lambda: self.router.plan_out_and_in(start))
+
+    def make_way(
+        self, start: tuple[float, float, float], keep_out: np.ndarray, standing: np.ndarray
+    ) -> bool:
+        """A short manoeuvre from ``start`` to a pose out of ``keep_out`` (m, 4, 2), the way a
+        car waiting for the ego will drive (see :mod:`cosim.drivers.makeway`), clear of the
+        parked cars and of ``standing`` (n, 4, 2), the cars not parked that stand near; False
+        (the route kept) where none is found."""
+        cells = rasterise(list(standing), *_raster(self.obstacles))
+        router = self.router
+        grid = self.obstacles.with_occupied(cells)
+        checker = route_checker(grid, router.car, self.goals, start, router.checker.margin)
+        goals = candidate_poses(start, keep_out, checker, router.car)
+        old = self.route
+        for k in range(0, len(goals), BATCH):
+            if self._adopt(partial(router.plan_to, start, goals[k : k + BATCH], checker)):
+                if old is not None:  # still heading for the same goal, after the wait
+                    self.route = replace(self.current, goal_index=old.goal_index)
+                return True
+        return False
 
     def _restart(self, start: tuple[float, float, float]) -> None:
         """Route planners made again for ``start``, from the first rung on, settled on the rung

@@ -31,6 +31,7 @@ VAR_ANGLE = 0x43
 VAR_STOPSTATE = 0xB5
 SUBSCRIBED = (VAR_POSITION, VAR_ANGLE, VAR_SPEED, VAR_STOPSTATE)
 STOP_PARKING = 2  # bit of the stop state: parking (what vehicle.isStoppedParking tests)
+IGNORE_EGO = ("carFollowModel.ignoreTypes", "junctionModel.ignoreTypes")  # vehicle parameters
 
 
 def sumo_binary(name: str) -> str:
@@ -149,6 +150,7 @@ class SumoAdapter:
         self._api: Any = None
         self._ego_added = False
         self._static: dict[str, tuple[float, float]] = {}  # id -> length, width [m]
+        self._lane_shapes: dict[str, np.ndarray] = {}  # lane id -> centre line (k, 2) [m]
 
     # -- lifecycle -------------------------------------------------------------------------
     def command(self) -> list[str]:
@@ -198,6 +200,7 @@ class SumoAdapter:
         self._api = api
         self._ego_added = False
         self._static = {}  # subscriptions end with the simulation
+        self._lane_shapes = {}
 
     def close(self) -> None:
         """Close SUMO (harmless when already closed)."""
@@ -285,6 +288,12 @@ class SumoAdapter:
         """Subscribe ``vid`` to the per-step variables; its current values."""
         api = self.api.vehicle
         api.subscribe(vid, SUBSCRIBED)
+        # SUMO would see the ego only through its lane mapping, its body stretched back along
+        # that lane whatever its angle (see ../shared/SUMO_NOTES.md): a car could then stop
+        # behind an ego beside the lane, or wait at a junction the ego's front point is mapped
+        # onto. Background cars ignore it; the world makes them yield in 2-D (cosim.world.traffic)
+        for model in IGNORE_EGO:
+            api.setParameter(vid, model, EGO_TYPE)
         self._static[vid] = (api.getLength(vid), api.getWidth(vid))
         return api.getSubscriptionResults(vid)
 
@@ -326,6 +335,39 @@ class SumoAdapter:
         api.remove(vid)
         self._static.pop(vid, None)
 
+    def path_ahead(self, vid: str, distance: float) -> np.ndarray | None:
+        """The centre line (k, 2) a SUMO-driven car will follow over its next ``distance`` [m]
+        from its front bumper: the rest of its lane, then the junction lanes and lanes of its
+        next links. None for a car on no lane (one placed off the road by ``moveToXY``)."""
+        api = self.api
+        lane = api.vehicle.getLaneID(vid)
+        if not lane:
+            return None
+        pieces = [_cut(self._lane_shape(lane), api.vehicle.getLanePosition(vid))]
+        left = distance - _length(pieces[0])
+        while lane.startswith(":") and left > 0:  # a junction lane: on to the lane it enters
+            links = api.lane.getLinks(lane)
+            if not links:
+                break
+            lane = links[0][0]
+            pieces.append(self._lane_shape(lane))
+            left -= _length(pieces[-1])
+        for link in api.vehicle.getNextLinks(vid):
+            if left <= 0:
+                break
+            for nxt in (link[4], link[0]):  # the junction lane (if any), then the lane after it
+                if nxt:
+                    pieces.append(self._lane_shape(nxt))
+                    left -= _length(pieces[-1])
+        return _truncate(np.concatenate(pieces), distance)
+
+    def _lane_shape(self, lane: str) -> np.ndarray:
+        shape = self._lane_shapes.get(lane)
+        if shape is None:
+            shape = np.asarray(self.api.lane.getShape(lane), dtype=float)
+            self._lane_shapes[lane] = shape
+        return shape
+
     def hold(self, vid: str, hold: bool) -> None:
         """Make a background car stop for the ego (``hold``) or drive on by itself again."""
         api = self.api.vehicle
@@ -333,3 +375,32 @@ class SumoAdapter:
             api.setSpeed(vid, 0.0)
         else:
             api.setSpeed(vid, -1.0)
+
+
+def _length(line: np.ndarray) -> float:
+    """Length of polyline ``line`` (k, 2) [m]."""
+    return float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum())
+
+
+def _cut(line: np.ndarray, s: float) -> np.ndarray:
+    """The part of polyline ``line`` (k, 2) beyond arc length ``s`` [m]."""
+    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    if s <= 0:
+        return line
+    if s >= cum[-1]:
+        return line[-1:]
+    i = int(np.searchsorted(cum, s, side="right")) - 1
+    u = (s - cum[i]) / max(seg[i], 1e-12)
+    return np.vstack([line[i] + u * (line[i + 1] - line[i]), line[i + 1 :]])
+
+
+def _truncate(line: np.ndarray, s: float) -> np.ndarray:
+    """The first ``s`` [m] of polyline ``line`` (k, 2)."""
+    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    if s >= cum[-1]:
+        return line
+    i = int(np.searchsorted(cum, s, side="right")) - 1
+    u = (s - cum[i]) / max(seg[i], 1e-12)
+    return np.vstack([line[: i + 1], line[i] + u * (line[i + 1] - line[i])])

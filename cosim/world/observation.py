@@ -6,7 +6,7 @@ from +x; other cars by body centre and heading. Nothing here refers to SUMO.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -53,6 +53,9 @@ class Observation:
     boundary_clearance: float  # [m] ego body to the lot boundary
     position_error: float  # [m] ego body centre to the nearest goal pose's body centre
     heading_error: float  # [rad] |ego heading - that goal's heading|
+    # cars waiting for the ego (held for it, or backing out of a bay and waiting): id -> the
+    # rectangles (m, 4, 2) [m] of the way each will drive once the ego is out of it
+    yielding: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

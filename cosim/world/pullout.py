@@ -14,6 +14,7 @@ import numpy as np
 
 from cosim.world.adapter import SumoAdapter
 from cosim.world.geometry import overlaps
+from cosim.world.traffic import along
 from sumo_net import LeavingCar, LotGeometry
 
 REVERSE_SPEED = 1.0  # [m/s] while backing out
@@ -38,6 +39,7 @@ class PullOut:
         self.s = 0.0  # [m] arc length travelled along the curve
         self.wait = 0.0  # [s] paused on the lane
         self.hidden = False  # True in the step the twin is inserted (its position is not real yet)
+        self.waiting = False  # reversing, but standing: the ego is in the strip it backs into
         self._curve = self._build_curve(geometry)
         seg = np.linalg.norm(np.diff(self._curve, axis=0), axis=1)
         self._cum = np.concatenate([[0.0], np.cumsum(seg)])  # [m] arc length at each sample
@@ -49,13 +51,10 @@ class PullOut:
         centre0 = np.asarray(self.bay.centre, dtype=float)
         lane = np.asarray(geometry.lanes[self._first_lane(geometry)], dtype=float)
         entry = np.asarray(self.bay.entry, dtype=float)
-        # the lane point the car's centre backs to: nearest lane point to the entry
-        j = int(np.argmin(np.linalg.norm(lane - entry, axis=1)))
-        j = min(max(j, 1), len(lane) - 1)
-        lane_dir = lane[j] - lane[j - 1]
-        lane_dir = lane_dir / np.linalg.norm(lane_dir)
+        # the lane point the car's centre backs to: the entry's foot on the lane's centre line
+        foot, lane_dir = _foot(lane, entry)
         # back past the entry, so that the nose swings round towards lane_dir
-        end = lane[j] - lane_dir * 0.5 * self.length
+        end = foot - lane_dir * 0.5 * self.length
         p0, p3 = centre0, end
         reach = 0.5 * float(np.linalg.norm(p3 - p0))
         p1 = p0 - axis * reach
@@ -81,6 +80,16 @@ class PullOut:
         motion = self._curve[j] - self._curve[j - 1]
         heading = math.atan2(-motion[1], -motion[0])  # reversing: the nose points backwards
         return self._curve[i], heading
+
+    def keep_out(self) -> np.ndarray:
+        """Rectangles (m, 4, 2) over the rest of the reversing curve, ``WATCH_SIDE`` wider than
+        the car either side: where the ego must not stand for the car to back out."""
+        i = int(np.searchsorted(self._cum, self.s))
+        rest = self._curve[min(i, len(self._curve) - 2) :: 10]  # every 0.5 m or so
+        rest = np.vstack([rest, self._curve[-1:]])
+        centre, heading = self._pose()
+        body = _rect(centre, heading, self.length, self.width + 2 * WATCH_SIDE)[None]
+        return np.concatenate([body, along(rest, self.width + 2 * WATCH_SIDE)])
 
     @property
     def total(self) -> float:
@@ -109,7 +118,8 @@ class PullOut:
             # the car); a driver backing out waits while the ego is in it
             ahead = centre - 0.5 * WATCH * np.array([math.cos(heading), math.sin(heading)])
             rect = _rect(ahead, heading, self.length + WATCH, self.width + 2 * WATCH_SIDE)
-            if not overlaps(ego_rect, rect[None])[0]:  # a driver backing out waits for the ego
+            self.waiting = bool(overlaps(ego_rect, rect[None])[0])
+            if not self.waiting:  # a driver backing out waits for the ego
                 self.s += REVERSE_SPEED * dt
             centre, heading = self._pose()
             front = centre + 0.5 * self.length * np.array([math.cos(heading), math.sin(heading)])
@@ -118,6 +128,7 @@ class PullOut:
             api.setSpeed(self.twin_id, 0.0)
             if self.s >= self.total:
                 self.phase = "waiting"
+                self.waiting = False
         elif self.phase == "waiting":
             self.wait += dt
             edge = api.getRoadID(self.twin_id)
@@ -148,3 +159,15 @@ def _rect(centre: np.ndarray, heading: float, length: float, width: float) -> np
     hl, hw = length / 2, width / 2
     local = np.array([[-hl, -hw], [hl, -hw], [hl, hw], [-hl, hw]])
     return centre + local @ np.array([[c, s], [-s, c]])
+
+
+def _foot(line: np.ndarray, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The point of polyline ``line`` (k, 2) nearest to ``point`` and the unit direction of the
+    segment it lies on."""
+    a, b = line[:-1], line[1:]
+    d = b - a
+    length2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-12)
+    u = np.clip(np.einsum("ij,ij->i", point - a, d) / length2, 0.0, 1.0)
+    feet = a + u[:, None] * d
+    i = int(np.argmin(np.linalg.norm(feet - point, axis=1)))
+    return feet[i], d[i] / math.sqrt(length2[i])

@@ -269,7 +269,16 @@ class ParkingSim:
             boundary_clearance=boundary_clearance,
             position_error=pos_err,
             heading_error=head_err,
+            yielding=self._waiting_for_ego(),
         )
+
+    def _waiting_for_ego(self) -> dict[str, np.ndarray]:
+        """The cars waiting for the ego and the way each will drive (see Observation)."""
+        out = dict(self._yielding.keep_out)
+        for po in self._pullouts:
+            if po.waiting:
+                out[po.twin_id] = po.keep_out()
+        return out
 
     def _collisions(self, ego_rect: np.ndarray, cars: OtherCars) -> tuple[float, float, str | None]:
         """Clearance [m] to the nearest car and to the walls (outline and obstacle polygons), and
