@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from planner import _kernels as K
+from planner import bandpeel as B
 from planner import fastsolve as F
 from planner import solvers as S
 from planner.errors import DescentError, NoPathError, PlannerError
@@ -27,6 +28,7 @@ METHODS: tuple[str, ...] = (
     "log-newton",
     "log-gauss-seidel",
     "multigrid-log-fast",
+    "multigrid-log-peeled",
 )
 #: The method used when ``method=None``.
 DEFAULT_METHOD = "multigrid-log"
@@ -40,6 +42,7 @@ _DEFAULT_TOL: dict[str, float] = {
     "log-newton": 1e-10,
     "log-gauss-seidel": 1e-10,
     "multigrid-log-fast": 1e-13,
+    "multigrid-log-peeled": 1e-13,
 }
 _DEFAULT_MAX_ITER: dict[str, int] = {
     "gauss-seidel": 10_000_000,
@@ -50,7 +53,10 @@ _DEFAULT_MAX_ITER: dict[str, int] = {
     "log-newton": 200,
     "log-gauss-seidel": 10_000_000,
     "multigrid-log-fast": 200,
+    "multigrid-log-peeled": 200,
 }
+#: The peeled methods: ``Field.update`` warm-starts them from the old field.
+_PEELED = ("multigrid-log", "multigrid-log-fast", "multigrid-log-peeled")
 #: What ``Field.potential`` holds for each solver variable.
 TRANSFORMS = {"U": "U", "V": "-V", "W": "-log V"}
 
@@ -171,7 +177,8 @@ class Field:
         ``grid`` must be the same raster (shape, resolution, origin) with any cells occupied or
         freed, e.g. this field's grid plus moving cars' footprints and sweeps. Same goal cells
         (those now occupied are dropped), method and tolerance as this field. For the peeled
-        methods (``"multigrid-log"``, ``"multigrid-log-fast"``) this field's W = -log V is the
+        methods (``"multigrid-log"``, ``"multigrid-log-fast"``, ``"multigrid-log-peeled"``; all
+        three refresh by the fast method's unbanded solve) this field's W = -log V is the
         warm start of the V solve and of every peeling round, so the result is the fresh solve's
         fixed point to the same tolerance (the stopping rule is the same: largest residual below
         ``tol``, strict descent verified and peeled where it fails). That one car changes V far
@@ -201,7 +208,7 @@ class Field:
             )
         goal_mask = self.goal_mask & ~grid.occupied
         warm = None
-        if self.method in ("multigrid-log", "multigrid-log-fast"):
+        if self.method in _PEELED:
             warm = np.pad(self.w(), 1, constant_values=np.inf)
         tol = _DEFAULT_TOL[self.method] if math.isnan(self.tol) else self.tol
         iters = self.max_iter or _DEFAULT_MAX_ITER[self.method]
@@ -275,7 +282,11 @@ def solve_field(
     - ``"multigrid"``: conjugate gradients with a multigrid V-cycle on V, until the largest
       residual < tol (default 1e-11); the fast one, within 1e-8 of ``direct``.
     - ``"multigrid-log"`` (default): the same to 1e-13, then verified and "peeled" so that every
-      cell has a strictly lower neighbour; stores -log V, never underflows.
+      cell has a strictly lower neighbour; stores -log V, never underflows. On grids of
+      ``bandpeel.MIN_CELLS`` or more unknown cells each peeling round solves only the band it
+      can resolve (``planner.bandpeel``; verified, else solved as ``"multigrid-log-peeled"``).
+    - ``"multigrid-log-peeled"``: the default as it was before banding (every round solves the
+      whole region left), kept as the reference the banded default is measured against.
     - ``"log-newton"``: Newton's method on the log-space equations with sparse LU steps, from
       log(4) * BFS distance; exact -log V on mazes where V < 1e-308.
     - ``"log-gauss-seidel"``: red-black Gauss-Seidel in log space (a slow monotone reference).
@@ -361,6 +372,11 @@ def _solve(
         "direct": lambda: S.solve_direct(problem),
         "multigrid": lambda: S.solve_multigrid(problem, tol_v, iters),
         "multigrid-log": lambda: (
+            B.solve_banded(problem, tol_v, iters)
+            if warm is None
+            else F.solve_peeled_fast(problem, tol_v, iters, w0=warm)
+        ),
+        "multigrid-log-peeled": lambda: (
             S.solve_peeled(problem, tol_v, iters)
             if warm is None
             else F.solve_peeled_fast(problem, tol_v, iters, w0=warm)

@@ -1,0 +1,190 @@
+"""Banded peeling: the default's log-space solve, each round cut to the band it can resolve.
+
+Why: ``solvers.solve_peeled`` resolves W = -log V in rounds. Each round solves V on the whole
+region not yet accepted (boundary values scaled so that the largest is 1) to an absolute residual
+below ``tol`` and keeps the cells with V >= ``floor`` (W up to 18.4 above the round's boundary).
+On the dense 1000 x 600 lots 80 % of the cells lie below the first floor (W reaches 130), the
+regions are nested, and every cell is solved in about 3 rounds (and once in the first, full
+solve) although only one round keeps it: most of each round's work lies in cells it cannot
+resolve anyway.
+
+Here every round solves only the cells whose W, by an estimate, lies less than ``-log(floor) +
+margin`` above the round's boundary; the cells beyond are held at V = 0. By the maximum principle
+that lowers V at a kept cell c by at most V(t) of the highest cut cell t, a relative error of at
+most exp(W(c) - W(t)) = exp(-gap). The gap is verified after the solve (from the final W of every
+cut cell next to a solved region): at least ``verify`` (11.5: 1e-5, the rounds' own relative
+precision tol / floor), else the banded result is discarded and the unbanded default is solved.
+
+The estimate: the same problem on a grid ``factor`` times coarser (a coarse cell is free when at
+least half of its children are), solved by the default's method, each round's estimate shifted
+to agree with the accepted values on its boundary. Warm starts: the previous round's values
+where they were resolved, the shifted estimate elsewhere.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from planner import _kernels as K
+from planner import fastsolve as F
+from planner import solvers as S
+
+#: Width [in W = -log V] beyond the kept band that each round also solves.
+MARGIN = 12.0
+#: Smallest verified gap [in W] between kept cells and the cut cells of their round.
+VERIFY = 11.5
+#: Below this many unknown cells banding does not pay: the unbanded default is solved.
+MIN_CELLS = 100_000
+#: Banding only where the coarse estimate of W reaches this: on shallower fields (e2's grid,
+#: W up to 53; the 35 % lot at 0.1 m, 59) the unbanded solve needs no peeling and is faster.
+DEEP = 60.0
+
+
+def coarse_estimate(problem: S.Problem, factor: int, tol: float) -> NDArray[np.float64]:
+    """W on ``problem``'s padded raster from the problem coarsened ``factor`` times (a coarse
+    cell is free when at least half of its children are free; the goal's cell always is),
+    solved by ``solvers.solve_peeled``; fine cells whose coarse cell is not connected to the goal
+    take the value of the nearest coarse cell that is."""
+    free = (problem.unknown | problem.goal)[1:-1, 1:-1]
+    ny, nx = free.shape
+    cy, cx = -(-ny // factor), -(-nx // factor)
+    padded = np.zeros((cy * factor, cx * factor), dtype=bool)
+    padded[:ny, :nx] = free
+    count = padded.reshape(cy, factor, cx, factor).sum(axis=(1, 3))
+    coarse_free = count * 2 >= factor * factor
+    gj, gi = (problem.gj - 1) // factor, (problem.gi - 1) // factor
+    coarse_free[gj, gi] = True
+    labels, _ = ndimage.label(coarse_free)
+    reach = labels == labels[gj, gi]
+    goal = np.zeros_like(reach)
+    goal[gj, gi] = True
+    cp = S.Problem(np.pad(reach & ~goal, 1), np.pad(goal, 1), gi + 1, gj + 1)
+    wc = S.solve_peeled(cp, tol, 200).values[1:-1, 1:-1]
+    known = reach & np.isfinite(wc)
+    if not known.all():
+        idx = ndimage.distance_transform_edt(~known, return_distances=False, return_indices=True)
+        wc = wc[idx[0], idx[1]]
+    fine = np.repeat(np.repeat(wc, factor, axis=0), factor, axis=1)[:ny, :nx]
+    return np.pad(fine, 1, constant_values=np.inf)
+
+
+def solve_banded(
+    problem: S.Problem,
+    tol: float,
+    max_iter: int,
+    floor: float = 1e-8,
+    margin: float = MARGIN,
+    verify: float = VERIFY,
+    w_est: NDArray[np.float64] | None = None,
+    factor: int = 8,
+    min_cells: int = MIN_CELLS,
+    deep: float = DEEP,
+) -> S.Solution:
+    """W = -log V as ``solvers.solve_peeled`` (same tolerance, same strict-descent check), with
+    the rounds cut to their bands (module docstring). ``w_est`` (padded) replaces the coarse
+    estimate. Problems with fewer than ``min_cells`` unknown cells or an estimate below ``deep``
+    everywhere, and any whose gaps or descent do not verify, are solved by
+    ``solvers.solve_peeled`` instead (bit for bit the unbanded default)."""
+    n = int(problem.unknown.sum())
+    if n < min_cells or n == 0:
+        return S.solve_peeled(problem, tol, max_iter)
+    if w_est is None:
+        w_est = coarse_estimate(problem, factor, tol)
+    if float(w_est[problem.unknown].max()) < deep:
+        return S.solve_peeled(problem, tol, max_iter)
+    w = np.full(problem.unknown.shape, np.inf)
+    w[problem.goal] = 0.0
+    rounds = _Rounds(w, w_est, tol, max_iter, floor, margin)
+    rounds.run(problem.unknown.copy())
+    bad = K.descent_defects(w, problem.unknown)
+    if bad.any() or not rounds.converged or rounds.min_gap(w) < verify:
+        sol = S.solve_peeled(problem, tol, max_iter)
+        return S.Solution(
+            sol.values, sol.variable, sol.iterations + rounds.its, sol.converged, sol.last_change
+        )
+    return S.Solution(w, "W", rounds.its, True, rounds.res)
+
+
+class _Rounds:
+    """The banded peeling rounds in place on ``w`` (inf where not yet accepted)."""
+
+    def __init__(self, w, w_est, tol: float, max_iter: int, floor: float, margin: float):
+        self.w = w
+        self.w_est = w_est
+        self.est = np.full(w.shape, np.inf)  # this solve's own values, where resolved
+        self.tol = tol
+        self.max_iter = max_iter
+        self.floor = floor
+        self.reach = -math.log(floor) + margin
+        self.its = 0
+        self.res = 0.0
+        self.converged = True
+        self.cuts: list[tuple[NDArray[np.int64], NDArray[np.int64], float]] = []
+
+    def run(self, deep: NDArray[np.bool_], max_rounds: int = 400) -> None:
+        """Rounds until every cell of ``deep`` is accepted (or ``max_rounds``)."""
+        for _ in range(max_rounds):
+            if not deep.any():
+                return
+            labels, _ = ndimage.label(deep)
+            new_deep = np.zeros_like(deep)
+            for k, (sj, si) in enumerate(ndimage.find_objects(labels), start=1):
+                j0, i0 = sj.start - 1, si.start - 1
+                sub = labels[j0 : sj.stop + 1, i0 : si.stop + 1] == k
+                left = self._region(sub, j0, i0)
+                new_deep[j0 : sj.stop + 1, i0 : si.stop + 1] |= left
+            deep = new_deep
+        self.converged = False
+
+    def _region(self, sub: NDArray[np.bool_], j0: int, i0: int) -> NDArray[np.bool_]:
+        """Solve one connected region ``sub`` (in its box at (j0, i0)); returns what is left."""
+        h, wd = sub.shape
+        sw = self.w[j0 : j0 + h, i0 : i0 + wd]
+        pd = np.pad(sub, 1)
+        ring = (pd[2:, 1:-1] | pd[:-2, 1:-1] | pd[1:-1, 2:] | pd[1:-1, :-2]) & ~sub
+        b = ring & np.isfinite(sw)
+        if not b.any():
+            return np.zeros_like(sub)
+        w_ref = float(sw[b].min())
+        se = self.w_est[j0 : j0 + h, i0 : i0 + wd]
+        shift = float(np.min(sw[b] - se[b]))  # the estimate agrees with the boundary
+        inside = sub & (se + shift < w_ref + self.reach)
+        if not inside.any():
+            inside = sub
+        jj, ii = np.nonzero(inside)
+        a0, a1, c0, c1 = jj.min() - 1, jj.max() + 2, ii.min() - 1, ii.max() + 2
+        ins = inside[a0:a1, c0:c1]
+        bw = sw[a0:a1, c0:c1]
+        sv = np.zeros(ins.shape)
+        fin = ~ins & np.isfinite(bw)
+        sv[fin] = np.exp(np.minimum(w_ref - bw[fin], 0.0))
+        own = self.est[j0 + a0 : j0 + a1, i0 + c0 : i0 + c1]
+        warm = ins & np.isfinite(own)
+        sv[warm] = np.exp(np.minimum(w_ref - own[warm], 0.0))
+        its, res = F.mg_pcg_fast(sv, ~ins, self.tol, self.max_iter)
+        self.its += its
+        self.res = res
+        self.converged = self.converged and res < self.tol
+        ok = ins & (sv >= self.floor)
+        bw[ok] = w_ref - np.log(sv[ok])
+        pos = ins & (sv > 0.0)
+        own[pos] = w_ref - np.log(sv[pos])
+        cut = sub[a0:a1, c0:c1] & ~ins
+        if cut.any() and ok.any():
+            pi = np.pad(ins, 1)
+            edge = cut & (pi[2:, 1:-1] | pi[:-2, 1:-1] | pi[1:-1, 2:] | pi[1:-1, :-2])
+            ej, ei = np.nonzero(edge)
+            top = float(bw[ok].max())
+            self.cuts.append((ej + j0 + a0, ei + i0 + c0, top))
+        left = sub.copy()
+        left[a0:a1, c0:c1] &= ~ok
+        return left
+
+    def min_gap(self, w: NDArray[np.float64]) -> float:
+        """Smallest W of a cut cell minus the highest W its round kept (inf if none was cut)."""
+        gaps = [float(w[ej, ei].min()) - top for ej, ei, top in self.cuts if ej.size]
+        return min(gaps) if gaps else math.inf
