@@ -9,7 +9,9 @@ direct solve. Slow methods are skipped where their predicted time exceeds --limi
 Tables of the field-follows-traffic issue (any of these flags runs only the tables named):
 
 - ``--dense``: dense lots (70 % and 90 % of bays taken, ``--dense-size``, default 1000x600): the
-  candidate fast method against the paper's Gauss-Seidel and today's default, side by side.
+  default (banded peeling) against the default before banding (``multigrid-log-peeled``, the
+  baseline of the ratios), the fast method, the kernels of 0343bf1 and the paper's
+  Gauss-Seidel, side by side.
   Gauss-Seidel takes about a minute per lot at 1000x600; ``--gs-size 400x240`` runs it on a
   smaller grid instead (its ratio is then marked) and ``--no-gs`` skips it.
 - ``--refresh``: ``Field.update`` after one car moved against a fresh solve of the same grid, on
@@ -40,9 +42,10 @@ from planner import solvers as S  # noqa: E402
 from planner.synthetic import INFLATION, car_park, maze  # noqa: E402
 from planner.window import solve_window, window_error  # noqa: E402
 
-FAST = "multigrid-log-fast"  # the candidate for the new default
-TODAY = "multigrid-log"  # today's default
-BEFORE = "multigrid-log @0343bf1"  # today's default as it was before issue 11 (same values)
+NEW = "multigrid-log"  # the default: banded peeling on large deep fields (planner.bandpeel)
+FAST = "multigrid-log-fast"  # the unbanded peeling with fused kernels
+TODAY = "multigrid-log-peeled"  # the default before banding: the baseline of the ratios
+BEFORE = "multigrid-log @0343bf1"  # TODAY with the kernels as before issue 11 (same values)
 
 
 # --- solvers.Multigrid and solvers.mg_pcg verbatim as of commit 0343bf1 (the baseline) ---
@@ -139,7 +142,7 @@ def mg_pcg_0343(
 
 
 def solve_before(grid, goal) -> Field:
-    """Today's default with the V-cycle and CG of 0343bf1 (bitwise the same field, slower)."""
+    """The unbanded default with the V-cycle and CG of 0343bf1 (bitwise its field, slower)."""
     now = S.mg_pcg
     S.mg_pcg = mg_pcg_0343
     try:
@@ -283,22 +286,23 @@ def side_by_side(fns: dict, repeat: int) -> dict:
 
 
 def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[dict]:
-    """Dense lots: the fast method, the paper's Gauss-Seidel and today's default side by side."""
+    """Dense lots: the default, the unbanded default it replaced (the baseline), the fast
+    method, the kernels of 0343bf1 and the paper's Gauss-Seidel, side by side."""
     rows = []
     print(
-        f"\n## dense lots {size} ({RESOLUTIONS[size]} m): {FAST} against GS and {TODAY} "
-        f"(now, and as at 0343bf1: the same field bit for bit)"
+        f"\n## dense lots {size} ({RESOLUTIONS[size]} m): {NEW} (banded) against {TODAY} "
+        f"(the default before banding), {FAST}, {TODAY} with the kernels of 0343bf1 and GS"
     )
     print(
-        "| bays taken | method | time [s] | GS time / time | 0343bf1 default / time "
-        "| iterations | descent success | max abs dV vs the default |"
+        f"| bays taken | method | time [s] | {TODAY} / time | GS time / time | 0343bf1 / time "
+        "| iterations | descent success | max abs dV vs baseline | max abs dW (V > 1e-8) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for occ in (0.7, 0.9):
         lot = car_park(RESOLUTIONS[size], np.random.default_rng(seed), occupancy=occ)
         g, go = lot.grid, lot.goal
         fns: dict[str, Callable[[], Field]] = {
-            m: partial(solve_field, g, go, method=m) for m in (TODAY, FAST)
+            m: partial(solve_field, g, go, method=m) for m in (NEW, TODAY, FAST)
         }
         fns[BEFORE] = partial(solve_before, g, go)
         res: dict[str, tuple[Field, float]] = side_by_side(fns, repeat)
@@ -309,15 +313,18 @@ def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[di
             gs_note = "" if gs_size == size else f" (GS on {gs_size})"
             if gs_size == size:
                 res["gauss-seidel"] = (gs, gs_t)
-        ref = res[TODAY][0].v()
+        base, t_base = res[TODAY]
+        ref = base.v()
+        resolved = base.reachable & (ref > 1e-8)
         for m, (f, t) in res.items():
             share = float(descent_success(f)[f.reachable].mean())
             gs_r = f"{gs_t / t:.3g}x{gs_note}" if gs_t else "not run"
-            today = f"{res[BEFORE][1] / t:.2f}x"
             err = float(np.abs(f.v() - ref).max())
+            dw = float(np.abs(f.potential - base.potential)[resolved].max())
             print(
-                f"| {occ:.0%} | {m} | {t:.3f} | {gs_r} | {today} | {f.iterations} | {share:.4%} "
-                f"| {err:.1e} |"
+                f"| {occ:.0%} | {m} | {t:.3f} | {t_base / t:.2f}x | {gs_r} "
+                f"| {res[BEFORE][1] / t:.2f}x | {f.iterations} | {share:.4%} | {err:.1e} "
+                f"| {dw:.1e} |"
             )
             rows.append(
                 {
@@ -325,10 +332,12 @@ def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[di
                     "occupancy": occ,
                     "method": m,
                     "seconds": t,
+                    "baseline_ratio": t_base / t,
                     "gs_seconds": gs_t,
                     "before_ratio": res[BEFORE][1] / t,
                     "descent_success": share,
-                    "dv_vs_today": err,
+                    "dv_vs_baseline": err,
+                    "dw_vs_baseline": dw,
                 }
             )
         sys.stdout.flush()
@@ -397,7 +406,7 @@ def run_refresh(repeat: int, seed: int, dense_size: str) -> list[dict]:
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name, g0, gl, grids in cases:
-        for m in (TODAY, FAST):
+        for m in (NEW, FAST):
             old = solve_field(g0, gl, method=m)
             for d, g in grids:
                 both = side_by_side(
@@ -446,7 +455,7 @@ def run_refresh_sequence(periods: int = 15, step: float = 0.1) -> list[dict]:
     )
     print("|---|---|---|---|---|---|---|")
     rows = []
-    for m in (TODAY, FAST):
+    for m in (NEW, FAST):
         field = solve_field(grid, goal, method=m)
         t_f, t_u, dv, share = [], [], 0.0, 1.0
         for _, g in moved:
@@ -539,7 +548,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.dense or args.refresh or args.window:
         warm = car_park(0.5, np.random.default_rng(0))
-        for m in (TODAY, FAST):
+        for m in (NEW, TODAY, FAST):
             f = solve_field(warm.grid, warm.goal, method=m)
             f.update(warm.grid)
         solve_window(warm.grid, warm.goal, warm.start, factor=2)
