@@ -34,6 +34,9 @@ class RunConfig:
     # share of the wheel's lock the planner may use: the tracker keeps the rest to correct errors
     # (a route planned at full lock cannot be recovered once the car is off it)
     plan_steer_share: float = 0.85
+    # [m/s] fastest forward speed on a searched manoeuvre (it may pass 0.05 m from a parked car;
+    # reverse is slower already, TrackerConfig.reverse_speed)
+    manoeuvre_speed: float = 1.0
     mark_spacing: float = 2.0  # [m] between orientation marks
     horizon: float = 6.0  # [s] conflict prediction horizon
     mark_reach: float = 4.0  # [m] a mark farther than this is "lost" (paper's trigger)
@@ -71,7 +74,10 @@ class RunConfig:
                 f"RunConfig.stall_time must be > 0 [s] or None (never end early), got "
                 f"{self.stall_time!r}"
             )
-        for name in ("step_length", "control_period", "resolution", "horizon", "mark_spacing"):
+        for name in (
+            "step_length", "control_period", "resolution", "horizon", "mark_spacing",
+            "manoeuvre_speed",
+        ):  # fmt: skip
             if not getattr(self, name) > 0:
                 raise CosimError(f"RunConfig.{name} must be > 0, got {getattr(self, name)!r}")
         ratio = self.control_period / self.step_length

@@ -71,6 +71,7 @@ BLOCK_CLEAR = 1.0  # [s] free of blockers before driving on
 BLOCK_WAIT = 3.0  # [s] standing behind a car that blocks the route, all still, before planning
 # round it
 BLOCKER_MOVING = 0.3  # [m/s] a blocker creeping slower than this counts as standing
+SPEED_GAIN = 1.5  # [1/s] speed above the manoeuvre speed -> braking
 MAX_MAKE_WAYS = 4  # manoeuvres making room for cars that wait for the ego, per run
 REJOIN_REASONS = ("marks_lost", "off_path")  # the avoider holds on only for these: join again
 REJOIN_PERIOD = 1.0  # [s] between two such joins
@@ -132,6 +133,7 @@ class PaperDriver:
         self.corrections = 0
         self.make_ways = 0  # manoeuvres that made room for a car waiting for the ego
         self._making_way: MakingWay | None = None
+        self._planned_around: frozenset[str] = frozenset()  # standing cars the route avoids
         self._rejoined = -math.inf  # [s] when the route was last joined again after avoiding
         self.give_up: str | None = self.plan.failure
 
@@ -207,6 +209,11 @@ class PaperDriver:
         )
         was = self.supervisor.target
         cmd, decision = self.supervisor.step(situation, nn_cmd, fc_cmd, cfg.control_period)
+        flags = plan.current.in_manoeuvre
+        if decision.mode == "NN" and gear > 0 and flags[min(mark_index, len(flags) - 1)]:
+            # a searched manoeuvre passes close to parked cars: drive it slowly
+            limit = SPEED_GAIN * (cfg.manoeuvre_speed - s.v)  # [m/s^2]
+            cmd = Command(cmd.steer, min(cmd.accel, limit))
         handback = was == "FC" and self.supervisor.target == "NN"
         # the avoider is done but the route is out of its reach: join it again from here
         rejoin = decision.reason in REJOIN_REASONS and obs.t - self._rejoined >= REJOIN_PERIOD
@@ -298,14 +305,17 @@ class PaperDriver:
     def _nearest_hazard(self, obs: Observation, mark_index: int) -> float:
         """The supervisor's "nearest obstacle" [m]: the sonar's nearest car on the field's route
         (where the paper's rule applies); in a manoeuvre (beyond the paper) only cars that are
-        not parked count, moving or not (it was planned against
-        the parked ones, with the car's rectangle: being close to them there is the plan, not a
-        hazard; a car that pulled out and stands in the aisle is not in the plan)."""
+        not in the plan count, moving or not. It was planned against the parked ones, and
+        against the standing cars it was planned round (while they still stand), with the car's
+        rectangle: being close to them there is the plan, not a hazard; a car that pulled out
+        and stands in the aisle since is not in the plan."""
         flags = self._plan.current.in_manoeuvre
         if not flags[min(mark_index, len(flags) - 1)]:
             return float(obs.sonar_cars.min())
         cars = obs.others
-        unplanned = ~cars.parked
+        # parked cars, and standing ones the route was planned round, are in the plan
+        around = np.array([c in self._planned_around for c in cars.ids], dtype=bool)
+        unplanned = ~cars.parked & ~(around & ~cars.moving)
         if not unplanned.any():
             return math.inf
         dist = polygon_distances(footprint(obs.ego, self.params), cars.rects[unplanned])
@@ -411,12 +421,13 @@ class PaperDriver:
         s = obs.ego
         t_p = time.perf_counter()
         keep_out = np.concatenate(list(obs.yielding.values()))
-        standing = self._grown(obs, self._standing_near(obs))
-        ok = self._plan.make_way((s.x, s.y, s.psi), keep_out, standing)
+        near = self._standing_near(obs)
+        ok = self._plan.make_way((s.x, s.y, s.psi), keep_out, self._grown(obs, near))
         spent = time.perf_counter() - t_p
         self.timers["planner"] += spent
         self.timers["controllers"] -= spent
         if ok:
+            self._planned_around = _ids(obs, near)
             self.make_ways += 1
             self._making_way = MakingWay(frozenset(obs.yielding))
             self._progress = 0
@@ -466,6 +477,7 @@ class PaperDriver:
         plan.replans = self._plan.replans + 1
         self.plan = plan
         self.base_field = plan.field
+        self._planned_around = _ids(obs, standing)
         self._progress = 0
         self.tracker.reset()
         return True
@@ -475,6 +487,7 @@ class PaperDriver:
         t_p = time.perf_counter()
         ok = self._plan.replan((x, y, psi))
         if ok:
+            self._planned_around = frozenset()
             self._progress = 0
             self.tracker.reset()
         spent = time.perf_counter() - t_p
@@ -494,6 +507,11 @@ class PaperDriver:
             "no_path_detail": self.give_up,
             **(self.refresher.summary() if self.refresher is not None else {}),
         }
+
+
+def _ids(obs: Observation, which: np.ndarray) -> frozenset[str]:
+    """The ids of the other cars ``which`` (bool (n,)) picks."""
+    return frozenset(c for c, w in zip(obs.others.ids, which, strict=True) if w)
 
 
 def _record(

@@ -14,7 +14,6 @@ import numpy as np
 
 from cosim.world.adapter import SumoAdapter
 from cosim.world.geometry import overlaps
-from cosim.world.traffic import along
 from sumo_net import LeavingCar, LotGeometry
 
 REVERSE_SPEED = 1.0  # [m/s] while backing out
@@ -82,14 +81,22 @@ class PullOut:
         return self._curve[i], heading
 
     def keep_out(self) -> np.ndarray:
-        """Rectangles (m, 4, 2) over the rest of the reversing curve, ``WATCH_SIDE`` wider than
-        the car either side: where the ego must not stand for the car to back out."""
-        i = int(np.searchsorted(self._cum, self.s))
-        rest = self._curve[min(i, len(self._curve) - 2) :: 10]  # every 0.5 m or so
-        rest = np.vstack([rest, self._curve[-1:]])
+        """Rectangles (m, 4, 2) of the strips it will test on the rest of its reversing curve
+        (every 0.5 m): where the ego must not stand for the car to back out."""
+        s0 = self.s
+        rects = []
+        for s in [*np.arange(s0, self.total, 0.5), self.total]:
+            self.s = float(s)
+            rects.append(self._strip())
+        self.s = s0
+        return np.array(rects)
+
+    def _strip(self) -> np.ndarray:
+        """The strip (4, 2) it is about to back into: its next ``WATCH`` metres behind it,
+        ``WATCH_SIDE`` wider either side than the car; it waits while the ego is in it."""
         centre, heading = self._pose()
-        body = _rect(centre, heading, self.length, self.width + 2 * WATCH_SIDE)[None]
-        return np.concatenate([body, along(rest, self.width + 2 * WATCH_SIDE)])
+        ahead = centre - 0.5 * WATCH * np.array([math.cos(heading), math.sin(heading)])
+        return _rect(ahead, heading, self.length + WATCH, self.width + 2 * WATCH_SIDE)
 
     @property
     def total(self) -> float:
@@ -113,12 +120,7 @@ class PullOut:
             self.phase = "reversing"
             self.hidden = True  # SUMO shows the twin at its route's start until the next step
         if self.phase == "reversing":
-            centre, heading = self._pose()
-            # the strip it is about to back into (its next WATCH metres, a little wider than
-            # the car); a driver backing out waits while the ego is in it
-            ahead = centre - 0.5 * WATCH * np.array([math.cos(heading), math.sin(heading)])
-            rect = _rect(ahead, heading, self.length + WATCH, self.width + 2 * WATCH_SIDE)
-            self.waiting = bool(overlaps(ego_rect, rect[None])[0])
+            self.waiting = bool(overlaps(ego_rect, self._strip()[None])[0])
             if not self.waiting:  # a driver backing out waits for the ego
                 self.s += REVERSE_SPEED * dt
             centre, heading = self._pose()
