@@ -413,6 +413,9 @@ def rb_sweeps_spans(x, b, ptr, starts, stops, first, n):  # pragma: no cover - c
     sweeps cost more in dispatch than in arithmetic)."""
     ny = x.shape[0]
     second = 1 - first
+    if n <= 4 and ny > 2:  # all n sweeps in one pass over the rows (the smoothers' 2 sweeps)
+        _rb_sweeps_pipelined(x, b, ptr, starts, stops, first, n)
+        return
     for _ in range(n):
         for j in range(1, ny - 1):
             _rb_row_spans(x, b, ptr, starts, stops, j, first)
@@ -420,6 +423,24 @@ def rb_sweeps_spans(x, b, ptr, starts, stops, first, n):  # pragma: no cover - c
                 _rb_row_spans(x, b, ptr, starts, stops, j - 1, second)
         if ny > 2:
             _rb_row_spans(x, b, ptr, starts, stops, ny - 2, second)
+
+
+@njit(cache=True)
+def _rb_sweeps_pipelined(x, b, ptr, starts, stops, first, n):  # pragma: no cover - compiled
+    """``n`` red-black sweeps in one pass: at row j, sweep s updates its first colour in row
+    j - 2s and its second in row j - 2s - 1. Every update reads the neighbours it reads in n
+    sweeps one after the other (sweep s - 1 has finished the rows round j - 2s, sweep s has
+    not reached them), so the result is the same bit for bit, with one pass over memory."""
+    ny = x.shape[0]
+    second = 1 - first
+    for j in range(1, ny - 1 + 2 * n):
+        for s in range(n):
+            r = j - 2 * s
+            if 1 <= r <= ny - 2:
+                _rb_row_spans(x, b, ptr, starts, stops, r, first)
+            r -= 1
+            if 1 <= r <= ny - 2:
+                _rb_row_spans(x, b, ptr, starts, stops, r, second)
 
 
 @njit(cache=True)
@@ -544,3 +565,109 @@ def zero_spans(x, ptr, starts, stops):  # pragma: no cover - compiled
         for k in range(ptr[j], ptr[j + 1]):
             for i in range(starts[k], stops[k]):
                 x[j, i] = 0.0
+
+
+# --- banded peeling (planner.bandpeel): one region's set-up and acceptance in one pass each ---
+
+
+@njit(cache=True)
+def band_boundary(sub, w, est):  # pragma: no cover - compiled
+    """Over the cells next to ``sub`` (not in it) with finite w: (min w, min (w - est), found)."""
+    ny, nx = sub.shape
+    w_ref = np.inf
+    shift = np.inf
+    found = False
+    for j in range(ny):
+        for i in range(nx):
+            if sub[j, i] or not (w[j, i] < np.inf):
+                continue
+            near = (
+                (j > 0 and sub[j - 1, i])
+                or (j < ny - 1 and sub[j + 1, i])
+                or (i > 0 and sub[j, i - 1])
+                or (i < nx - 1 and sub[j, i + 1])
+            )
+            if near:
+                found = True
+                if w[j, i] < w_ref:
+                    w_ref = w[j, i]
+                d = w[j, i] - est[j, i]
+                if d < shift:
+                    shift = d
+    return w_ref, shift, found
+
+
+@njit(cache=True)
+def band_inside(sub, est, limit, inside):  # pragma: no cover - compiled
+    """inside = sub & (est < limit); returns its box (j0, j1, i0, i1) widened by one cell and
+    its cell count (0: inside is empty)."""
+    ny, nx = sub.shape
+    j0, j1, i0, i1 = ny, -1, nx, -1
+    n = 0
+    for j in range(ny):
+        for i in range(nx):
+            v = sub[j, i] and est[j, i] < limit
+            inside[j, i] = v
+            if v:
+                n += 1
+                j0 = min(j0, j)
+                j1 = max(j1, j)
+                i0 = min(i0, i)
+                i1 = max(i1, i)
+    return j0 - 1, j1 + 2, i0 - 1, i1 + 2, n
+
+
+@njit(cache=True)
+def band_start(ins, w, own, w_ref, sv):  # pragma: no cover - compiled
+    """Scaled Dirichlet values and warm start: sv = exp(min(w_ref - w, 0)) on finite cells
+    outside ``ins``, exp(min(w_ref - own, 0)) inside where own is finite, 0 elsewhere."""
+    ny, nx = ins.shape
+    for j in range(ny):
+        for i in range(nx):
+            g = own[j, i] if ins[j, i] else w[j, i]
+            sv[j, i] = math.exp(min(w_ref - g, 0.0)) if g < np.inf else 0.0
+
+
+@njit(cache=True)
+def band_accept(ins, sub, sv, w, own, w_ref, floor, left):  # pragma: no cover - compiled
+    """Accept the cells of ``ins`` with sv >= floor into w (W = w_ref - log sv), record every
+    positive value in own; left = sub without the accepted cells. Returns the highest W kept
+    (-inf if none)."""
+    ny, nx = ins.shape
+    top = -np.inf
+    for j in range(ny):
+        for i in range(nx):
+            keep = False
+            if ins[j, i] and sv[j, i] > 0.0:
+                x = w_ref - math.log(sv[j, i])
+                own[j, i] = x
+                if sv[j, i] >= floor:
+                    w[j, i] = x
+                    keep = True
+                    if x > top:
+                        top = x
+            left[j, i] = sub[j, i] and not keep
+    return top
+
+
+@njit(cache=True)
+def band_cut_edge(ins, sub):  # pragma: no cover - compiled
+    """(j, i) of the cells of sub outside ins next to a cell of ins: the cut's edge."""
+    ny, nx = ins.shape
+    n = 0
+    out_j = np.empty(ny * nx, dtype=np.int64)
+    out_i = np.empty(ny * nx, dtype=np.int64)
+    for j in range(ny):
+        for i in range(nx):
+            if not sub[j, i] or ins[j, i]:
+                continue
+            if (
+                (j > 0 and ins[j - 1, i])
+                or (j < ny - 1 and ins[j + 1, i])
+                or (i > 0 and ins[j, i - 1])
+                or (i < nx - 1 and ins[j, i + 1])
+            ):
+                out_j[n] = j
+                out_i[n] = i
+                n += 1
+    return out_j[:n].copy(), out_i[:n].copy()

@@ -125,63 +125,58 @@ class _Rounds:
         self.converged = True
         self.cuts: list[tuple[NDArray[np.int64], NDArray[np.int64], float]] = []
 
-    def run(self, deep: NDArray[np.bool_], max_rounds: int = 400) -> None:
-        """Rounds until every cell of ``deep`` is accepted (or ``max_rounds``)."""
-        for _ in range(max_rounds):
-            if not deep.any():
-                return
-            labels, _ = ndimage.label(deep)
-            new_deep = np.zeros_like(deep)
+    def run(self, deep: NDArray[np.bool_], max_regions: int = 100_000) -> None:
+        """Solve every connected region of ``deep`` (a mask with a ring of False cells), then
+        what each leaves, until every cell is accepted. What one region leaves touches no other
+        region's cells, so they need not go in rounds: a stack of (row, column, mask) boxes."""
+        stack = [(0, 0, deep)]
+        count = 0
+        while stack:
+            j0, i0, mask = stack.pop()
+            labels, _ = ndimage.label(mask)
             for k, (sj, si) in enumerate(ndimage.find_objects(labels), start=1):
-                j0, i0 = sj.start - 1, si.start - 1
-                sub = labels[j0 : sj.stop + 1, i0 : si.stop + 1] == k
-                left = self._region(sub, j0, i0)
-                new_deep[j0 : sj.stop + 1, i0 : si.stop + 1] |= left
-            deep = new_deep
-        self.converged = False
+                count += 1
+                if count > max_regions:
+                    self.converged = False
+                    return
+                a, b = sj.start - 1, si.start - 1
+                sub = labels[a : sj.stop + 1, b : si.stop + 1] == k
+                left = self._region(sub, j0 + a, i0 + b)
+                if left is None:
+                    continue
+                rows, cols = np.flatnonzero(left.any(axis=1)), np.flatnonzero(left.any(axis=0))
+                if rows.size:
+                    r0, r1, c0, c1 = rows[0] - 1, rows[-1] + 2, cols[0] - 1, cols[-1] + 2
+                    stack.append((j0 + a + r0, i0 + b + c0, left[r0:r1, c0:c1]))
 
-    def _region(self, sub: NDArray[np.bool_], j0: int, i0: int) -> NDArray[np.bool_]:
-        """Solve one connected region ``sub`` (in its box at (j0, i0)); returns what is left."""
+    def _region(self, sub: NDArray[np.bool_], j0: int, i0: int) -> NDArray[np.bool_] | None:
+        """Solve one connected region ``sub`` (its box at (j0, i0), a ring of False cells round
+        it); returns what it leaves (None: no boundary value, the region stays unreached)."""
         h, wd = sub.shape
         sw = self.w[j0 : j0 + h, i0 : i0 + wd]
-        pd = np.pad(sub, 1)
-        ring = (pd[2:, 1:-1] | pd[:-2, 1:-1] | pd[1:-1, 2:] | pd[1:-1, :-2]) & ~sub
-        b = ring & np.isfinite(sw)
-        if not b.any():
-            return np.zeros_like(sub)
-        w_ref = float(sw[b].min())
         se = self.w_est[j0 : j0 + h, i0 : i0 + wd]
-        shift = float(np.min(sw[b] - se[b]))  # the estimate agrees with the boundary
-        inside = sub & (se + shift < w_ref + self.reach)
-        if not inside.any():
-            inside = sub
-        jj, ii = np.nonzero(inside)
-        a0, a1, c0, c1 = jj.min() - 1, jj.max() + 2, ii.min() - 1, ii.max() + 2
+        w_ref, shift, found = K.band_boundary(sub, sw, se)
+        if not found:
+            return None
+        inside = np.empty_like(sub)  # the estimate, shifted to agree with the boundary, cuts
+        a0, a1, c0, c1, n = K.band_inside(sub, se, w_ref + self.reach - shift, inside)
+        if n == 0:
+            inside, (a0, a1, c0, c1) = sub, (0, h, 0, wd)
         ins = inside[a0:a1, c0:c1]
+        box = sub[a0:a1, c0:c1]
         bw = sw[a0:a1, c0:c1]
-        sv = np.zeros(ins.shape)
-        fin = ~ins & np.isfinite(bw)
-        sv[fin] = np.exp(np.minimum(w_ref - bw[fin], 0.0))
         own = self.est[j0 + a0 : j0 + a1, i0 + c0 : i0 + c1]
-        warm = ins & np.isfinite(own)
-        sv[warm] = np.exp(np.minimum(w_ref - own[warm], 0.0))
+        sv = np.empty(ins.shape)
+        K.band_start(ins, bw, own, w_ref, sv)
         its, res = F.mg_pcg_fast(sv, ~ins, self.tol, self.max_iter)
         self.its += its
         self.res = res
         self.converged = self.converged and res < self.tol
-        ok = ins & (sv >= self.floor)
-        bw[ok] = w_ref - np.log(sv[ok])
-        pos = ins & (sv > 0.0)
-        own[pos] = w_ref - np.log(sv[pos])
-        cut = sub[a0:a1, c0:c1] & ~ins
-        if cut.any() and ok.any():
-            pi = np.pad(ins, 1)
-            edge = cut & (pi[2:, 1:-1] | pi[:-2, 1:-1] | pi[1:-1, 2:] | pi[1:-1, :-2])
-            ej, ei = np.nonzero(edge)
-            top = float(bw[ok].max())
-            self.cuts.append((ej + j0 + a0, ei + i0 + c0, top))
         left = sub.copy()
-        left[a0:a1, c0:c1] &= ~ok
+        top = K.band_accept(ins, box, sv, bw, own, w_ref, self.floor, left[a0:a1, c0:c1])
+        if top > -math.inf and n and n < int(sub.sum()):
+            ej, ei = K.band_cut_edge(ins, box)
+            self.cuts.append((ej + j0 + a0, ei + i0 + c0, top))
         return left
 
     def min_gap(self, w: NDArray[np.float64]) -> float:
