@@ -34,6 +34,7 @@ banded W is within 1.5e-5 of log-space Newton. Small or shallow fields (``MIN_CE
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -93,30 +94,55 @@ def solve_banded(
     factor: int = 8,
     min_cells: int = MIN_CELLS,
     deep: float = DEEP,
+    fallback: Callable[[], S.Solution] | None = None,
 ) -> S.Solution:
     """W = -log V as ``solvers.solve_peeled`` (same tolerance, same strict-descent check), with
     the rounds cut to their bands (module docstring). ``w_est`` (padded) replaces the coarse
     estimate. Problems with fewer than ``min_cells`` unknown cells or an estimate below ``deep``
-    everywhere, and any whose gaps or descent do not verify, are solved by
-    ``solvers.solve_peeled`` instead (bit for bit the unbanded default)."""
+    everywhere, and any whose gaps or descent do not verify, are solved by ``fallback`` (default
+    ``solvers.solve_peeled``: bit for bit the unbanded default) instead."""
+    if fallback is None:
+        fallback = lambda: S.solve_peeled(problem, tol, max_iter)  # noqa: E731
     n = int(problem.unknown.sum())
     if n < min_cells or n == 0:
-        return S.solve_peeled(problem, tol, max_iter)
+        return fallback()
     if w_est is None:
         w_est = coarse_estimate(problem, factor, tol)
     if float(w_est[problem.unknown].max()) < deep:
-        return S.solve_peeled(problem, tol, max_iter)
+        return fallback()
     w = np.full(problem.unknown.shape, np.inf)
     w[problem.goal] = 0.0
     rounds = _Rounds(w, w_est, tol, max_iter, floor, margin)
     rounds.run(problem.unknown.copy())
     bad = K.descent_defects(w, problem.unknown)
     if bad.any() or not rounds.converged or rounds.min_gap(w) < verify:
-        sol = S.solve_peeled(problem, tol, max_iter)
+        sol = fallback()
         return S.Solution(
             sol.values, sol.variable, sol.iterations + rounds.its, sol.converged, sol.last_change
         )
     return S.Solution(w, "W", rounds.its, True, rounds.res)
+
+
+def refresh_banded(
+    problem: S.Problem, tol: float, max_iter: int, w_old: NDArray[np.float64]
+) -> S.Solution:
+    """``Field.update``'s solve: on large deep fields the banded solve (falling back to what
+    follows), elsewhere ``fastsolve.solve_peeled_fast`` warm-started from ``w_old`` as before.
+
+    The old field does not help the banded rounds: as their warm start it took more iterations
+    (as it did for the unbanded rounds), and as the estimate of where to cut it saved only the
+    coarse solve (0.19-0.20 s against 0.21 s on the dense lot after a car moved 0.1-1 m) while
+    it needs a wider margin (a car moved by 1 m shifts W beyond it by up to 4)."""
+
+    def unbanded() -> S.Solution:
+        return F.solve_peeled_fast(problem, tol, max_iter, w0=w_old)
+
+    reach = problem.unknown & np.isfinite(w_old)
+    if int(problem.unknown.sum()) < MIN_CELLS or not reach.any():
+        return unbanded()
+    if float(w_old[reach].max()) < DEEP:  # the coarse estimate lies below the fine W
+        return unbanded()
+    return solve_banded(problem, tol, max_iter, fallback=unbanded)
 
 
 class _Rounds:

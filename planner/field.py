@@ -178,17 +178,20 @@ class Field:
         freed, e.g. this field's grid plus moving cars' footprints and sweeps. Same goal cells
         (those now occupied are dropped), method and tolerance as this field. For the peeled
         methods (``"multigrid-log"``, ``"multigrid-log-fast"``, ``"multigrid-log-peeled"``; all
-        three refresh by the fast method's unbanded solve) this field's W = -log V is the
-        warm start of the V solve and of every peeling round, so the result is the fresh solve's
-        fixed point to the same tolerance (the stopping rule is the same: largest residual below
-        ``tol``, strict descent verified and peeled where it fails). That one car changes V far
-        away by large factors does not matter: nothing is kept that is not re-verified. Other
-        methods solve afresh. Measured (``python bench/planner.py --refresh``, this shared 2-core
-        machine under a load of 3 to 4): on e2's grid at 0.1 m, the leaving car backing out
-        0.1 m per period and each period refreshed from the last, 22 to 34 ms per refresh (mean)
+        three refresh by the fast method's unbanded solve, except the default on large deep
+        grids, which solves banded afresh: ``bandpeel.refresh_banded``) this field's W = -log V
+        is the warm start of the V solve and of every peeling round, so the result is the fresh
+        solve's fixed point to the same tolerance (the stopping rule is the same: largest
+        residual below ``tol``, strict descent verified and peeled where it fails). That one
+        car changes V far away by large factors does not matter: nothing is kept that is not
+        re-verified. Other methods solve afresh. Measured (``python bench/planner.py
+        --refresh``, this shared 2-core machine under a load of 3 to 4): on e2's grid at 0.1 m,
+        the leaving car backing out 0.1 m per period and each period refreshed from the last,
+        22 to 34 ms per refresh (mean)
         against 36 to 53 ms for a fresh solve (1.4 to 1.6 x; 10 V iterations against 16), V
         within 7e-13 of the fresh solve; on dense lots, where the peeling rounds dominate and
-        are solved again, about as fast as a fresh solve (1.0 to 1.3 x). Raises PlannerError for
+        are solved again, about as fast as a fresh solve (the unbanded one: 1.0 to 1.3 x; the
+        default's refresh there is its banded fresh solve). Raises PlannerError for
         another raster, NoPathError if the goal cell is now occupied.
         """
         if not isinstance(grid, OccupancyGrid):
@@ -374,7 +377,7 @@ def _solve(
         "multigrid-log": lambda: (
             B.solve_banded(problem, tol_v, iters)
             if warm is None
-            else F.solve_peeled_fast(problem, tol_v, iters, w0=warm)
+            else B.refresh_banded(problem, tol_v, iters, warm)
         ),
         "multigrid-log-peeled": lambda: (
             S.solve_peeled(problem, tol_v, iters)

@@ -160,3 +160,22 @@ def test_banded_equals_direct_on_random_car_grids(cars, factor):
     resolved = direct > 1e-6
     assert np.abs(sol.values[u] + np.log(np.where(resolved, direct, 1.0)))[resolved].max() < 1e-5
     assert not K.descent_defects(sol.values, u).any()
+
+
+def test_update_on_a_dense_lot_solves_banded_and_equals_a_fresh_solve():
+    lot = car_park(0.1, np.random.default_rng(2), occupancy=0.9)
+    old = solve_field(lot.grid, lot.goal)
+    occ = np.array(lot.grid.occupied)
+    free = np.argwhere(~occ)
+    j, i = free[len(free) // 3]  # a 1 x 1.5 m block dropped into free space
+    occ[j : j + 10, i : i + 15] = True
+    grid = OccupancyGrid(occupied=occ, resolution=lot.grid.resolution)
+    new = old.update(grid)
+    fresh = solve_field(grid, lot.goal)
+    unbanded = solve_field(grid, lot.goal, method="multigrid-log-peeled")
+    assert new.method == "multigrid-log" and new.converged
+    np.testing.assert_array_equal(new.potential, fresh.potential)  # the banded fresh solve
+    assert np.abs(new.v() - unbanded.v()).max() < 1e-11
+    resolved = new.reachable & (unbanded.v() > 1e-8)
+    assert np.abs(new.potential - unbanded.potential)[resolved].max() < 1e-4
+    assert descent_success(new)[new.reachable].all()
