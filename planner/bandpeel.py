@@ -50,8 +50,11 @@ MARGIN = 12.0
 VERIFY = 11.5
 #: Below this many unknown cells banding does not pay: the unbanded default is solved.
 MIN_CELLS = 100_000
-#: Banding only where the coarse estimate of W reaches this: on shallower fields (e2's grid,
-#: W up to 53; the 35 % lot at 0.1 m, 59) the unbanded solve needs no peeling and is faster.
+#: Banding only where the coarse estimate of W reaches this. Banding pays where the unbanded
+#: solve has to peel (1.3 to 2.4 x) and costs where it needs none (0.6 x: 0.29 against 0.15 to
+#: 0.19 s); below 60 the estimate cannot tell the two apart (a maximum of 55 for both kinds on
+#: 0.1 m lots at 50 and 70 %), above it every lot measured needed peeling. e2's grid (W up to
+#: 53) and the 35 % lot at 0.1 m (59) stay unbanded.
 DEEP = 60.0
 
 
