@@ -135,8 +135,18 @@ class Plan:
             self.seconds += time.perf_counter() - t0
 
     def replan(self, start: tuple[float, float, float]) -> bool:
-        """A new route from ``start``; False (the route kept) where none is found."""
-        return self._adopt(lambda: self._plan(start))
+        """A new route from ``start``; False (the route kept) where none is found. Where none
+        is found on the route planners in use (``start`` closer to an obstacle than their
+        margin, say, where an avoidance left the car), they are made again for ``start`` and
+        it is tried once more, as :meth:`correct` does."""
+        if self._adopt(lambda: self._plan(start)):
+            return True
+        route = self._restart(start)
+        if route is None:
+            return False
+        self.route = route
+        self.replans += 1
+        return True
 
     def correct(self, start: tuple[float, float, float]) -> bool:
         """A correction from a standstill near the goal: out along the car's axis and in again
@@ -171,16 +181,19 @@ class Plan:
                 return True
         return False
 
-    def _restart(self, start: tuple[float, float, float]) -> None:
+    def _restart(self, start: tuple[float, float, float]) -> CarRoute | None:
         """Route planners made again for ``start``, from the first rung on, settled on the rung
-        a route from ``start`` is found on (the last one where none is)."""
+        a route from ``start`` is found on (the last one where none is); that route."""
         self._start = start
         self.rung = 0
         self.router = self._routers(0, start)
+        t0 = time.perf_counter()
         try:
-            self._plan(start)
+            return self._plan(start)
         except NoPathError:
-            pass
+            return None
+        finally:
+            self.seconds += time.perf_counter() - t0
 
     def _adopt(self, make: Callable[[], CarRoute]) -> bool:
         """Take the route ``make`` plans (timed as planner time); False where it finds none."""

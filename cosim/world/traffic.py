@@ -61,24 +61,26 @@ class VelocityEstimator:
         )
 
 
-PIECE = 1.0  # [m] a curved corridor is built of rectangles at most this long
+PIECE = 0.5  # [m] between two of the bodies a curved corridor is built of
 KEEP_OUT = 30.0  # [m] beyond its bumper: the way a held car will drive once the ego makes room
 Paths = Callable[[str, float], "np.ndarray | None"]  # (car id, distance [m]) -> centre line
 
 
 def corridor(cars: OtherCars, i: int, reach: float, paths: Paths | None = None) -> np.ndarray:
-    """Rectangles (m, 4, 2) of car ``i``'s corridor: its body and the next ``reach`` [m] beyond
-    its front bumper, ``CORRIDOR_WIDEN`` wider than the car. Beyond the bumper it follows
+    """Rectangles (m, 4, 2) of car ``i``'s corridor: its body now and where its body will be
+    over the next ``reach`` [m], ``CORRIDOR_WIDEN`` wider than the car. The front bumper follows
     ``paths(id, reach)``, the centre line SUMO will drive the car along (through a turn, onto
-    the next aisle); where that is None or not given, it runs straight ahead."""
+    the next aisle), the body trailing behind it along the line's direction, as our collision
+    check models it; where that is None or not given, it runs straight ahead."""
     h = cars.headings[i : i + 1]
-    width = cars.widths[i : i + 1] + CORRIDOR_WIDEN
+    length, width = float(cars.lengths[i]), float(cars.widths[i] + CORRIDOR_WIDEN)
+    body = rectangles(cars.centres[i : i + 1], h, cars.lengths[i : i + 1], np.array([width]))
     path = paths(cars.ids[i], reach) if paths is not None else None
     if path is None or len(path) < 2:
         centre = cars.centres[i : i + 1] + reach / 2.0 * np.column_stack([np.cos(h), np.sin(h)])
-        return rectangles(centre, h, cars.lengths[i : i + 1] + reach, width)
-    body = rectangles(cars.centres[i : i + 1], h, cars.lengths[i : i + 1], width)
-    return np.concatenate([body, along(path, float(width[0]))])
+        return rectangles(centre, h, np.array([length + reach]), np.array([width]))
+    rear = cars.centres[i] - 0.5 * length * np.array([math.cos(h[0]), math.sin(h[0])])
+    return np.concatenate([body, bodies_along(np.vstack([rear, path]), length, width)])
 
 
 def blocked_cars(
@@ -110,26 +112,30 @@ def blocked_cars(
     return blocked
 
 
-def along(path: np.ndarray, width: float) -> np.ndarray:
-    """Rectangles (m, 4, 2) of ``width`` [m] covering polyline ``path`` (k, 2), each at most
-    ``PIECE`` long and overlapping the next by half the width (so a bend leaves no gap)."""
-    centres, headings, lengths = [], [], []
-    for a, b in zip(path[:-1], path[1:], strict=True):
-        d = b - a
-        length = float(np.hypot(*d))
-        if length < 1e-9:
-            continue
-        n = max(1, math.ceil(length / PIECE))
-        t = (np.arange(n) + 0.5) / n
-        centres.append(a + t[:, None] * d)
-        headings.append(np.full(n, math.atan2(d[1], d[0])))
-        lengths.append(np.full(n, length / n + 0.5 * width))
-    if not centres:
+def bodies_along(path: np.ndarray, length: float, width: float) -> np.ndarray:
+    """Rectangles (m, 4, 2) of a ``length`` x ``width`` [m] body driving along polyline ``path``
+    (k, 2), whose first ``length`` metres lie under the body now (its rear to its front bumper):
+    at every ``PIECE`` metres of the front's travel, and at the end. As SUMO places a car, the
+    body faces from the point ``length`` behind the front along the path to the front (through
+    a bend it is the chord, not the tangent)."""
+    seg = np.diff(path, axis=0)
+    seg_len = np.hypot(seg[:, 0], seg[:, 1])
+    keep = seg_len > 1e-9
+    seg, seg_len, starts = seg[keep], seg_len[keep], path[:-1][keep]
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    if cum[-1] <= length:
         return np.zeros((0, 4, 2))
-    heading = np.concatenate(headings)
-    return rectangles(
-        np.concatenate(centres), heading, np.concatenate(lengths), np.full(len(heading), width)
-    )
+    at = np.append(np.arange(length + PIECE, cum[-1], PIECE), cum[-1])
+
+    def point(s: np.ndarray) -> np.ndarray:
+        k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+        return starts[k] + ((s - cum[k]) / seg_len[k])[:, None] * seg[k]
+
+    fronts, backs = point(at), point(at - length)
+    heading = np.arctan2(fronts[:, 1] - backs[:, 1], fronts[:, 0] - backs[:, 0])
+    centres = fronts - 0.5 * length * np.column_stack([np.cos(heading), np.sin(heading)])
+    n = len(at)
+    return rectangles(centres, heading, np.full(n, length), np.full(n, width))
 
 
 class Yielding:

@@ -18,7 +18,7 @@ from cosim.world.geometry import overlaps
 from cosim.world.observation import OtherCars
 from cosim.world.pullout import PullOut
 from cosim.world.sim import EGO_BODY
-from cosim.world.traffic import RELEASE_SPEED, along, blocked_cars
+from cosim.world.traffic import RELEASE_SPEED, blocked_cars, bodies_along
 from planner import FootprintChecker, OccupancyGrid
 from sumo_net import builtin_scenario
 from sumo_net.build import build
@@ -74,13 +74,24 @@ def test_a_held_car_is_let_go_only_once_it_can_start_off():
     assert blocked_cars(cars, ahead, cfg, held={"c"}) == {"c"}  # stays held
 
 
-def test_along_covers_a_polyline_without_gaps_at_its_bends():
-    path = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 3.0]])
-    rects = along(path, 2.4)
-    for p in np.linspace(path[:-1], path[1:], 25).reshape(-1, 2):
-        probe = rectangles(p[None], np.zeros(1), np.full(1, 0.05), np.full(1, 0.05))[0]
-        assert overlaps(probe, rects).any()
-    assert rects.shape[1:] == (4, 2)
+def test_bodies_along_a_bend_face_along_the_chord_as_sumo_places_a_car():
+    # 4.5 m straight east (the body now), then a left turn of radius 4 m
+    t = np.linspace(0.0, math.pi / 2, 60)
+    turn = np.column_stack([4.0 * np.sin(t), 4.0 - 4.0 * np.cos(t)])
+    path = np.vstack([[[-4.5, 0.0]], turn])
+    rects = bodies_along(path, 4.5, 2.4)
+    fronts = 0.5 * (rects[:, 1] + rects[:, 2])  # corners: rear-right, front-right, front-left
+    backs = 0.5 * (rects[:, 0] + rects[:, 3])
+    assert np.allclose(fronts[-1], turn[-1], atol=1e-6)  # the last body's front at the end
+    assert np.allclose(np.hypot(fronts[:, 0], fronts[:, 1] - 4.0), 4.0, atol=0.01)  # on the arc
+    assert np.allclose(np.hypot(*(fronts - backs).T), 4.5)
+    # at the end of the turn the body faces the path's point 4.5 m behind the front: a chord,
+    # turned less than the tangent there (north)
+    a = (2.0 * math.pi - 4.5) / 4.0  # [rad] that point's angle on the arc
+    behind = np.array([4.0 * math.sin(a), 4.0 - 4.0 * math.cos(a)])
+    chord = math.atan2(*(turn[-1] - behind)[::-1])
+    assert math.atan2(*(fronts[-1] - backs[-1])[::-1]) == pytest.approx(chord, abs=0.01)
+    assert chord < math.pi / 2 - 0.3
 
 
 @pytest.mark.sumo
@@ -129,7 +140,7 @@ def test_make_way_poses_are_free_and_clear_of_the_other_cars_way():
     grid = OccupancyGrid(np.zeros((120, 300), dtype=bool), 0.1, (0.0, 0.0))
     car = car_shape(RunConfig())
     checker = FootprintChecker(grid, car, margin=0.1)
-    keep_out = along(np.array([[0.0, 6.0], [30.0, 6.0]]), 2.4)
+    keep_out = bodies_along(np.array([[-4.5, 6.0], [34.5, 6.0]]), 4.5, 2.4)
     start = (12.0, 6.0, 0.0)  # the ego stands in that way
     poses = candidate_poses(start, keep_out, checker, car)
     assert len(poses) > 0
