@@ -50,6 +50,17 @@ MARGIN = 12.0
 VERIFY = 11.5
 #: Below this many unknown cells banding does not pay: the unbanded default is solved.
 MIN_CELLS = 100_000
+#: Cell size [m] of the coarse estimate's grid: about a third of a bay's width. At 1.6 m (a
+#: x8 estimate of a 0.2 m grid) aisles close and open on the coarse grid and the estimate cut
+#: one region 3.8 too deep (caught by the verification, then solved again unbanded).
+ESTIMATE_CELL = 0.8
+
+
+def factor_for(resolution: float) -> int:
+    """The coarsening of the estimate for a grid of ``resolution`` [m]: ESTIMATE_CELL / it."""
+    return max(2, int(round(ESTIMATE_CELL / resolution)))
+
+
 #: Banding only where the coarse estimate of W reaches this. Banding pays where the unbanded
 #: solve has to peel (1.3 to 2.4 x) and costs where it needs none (0.6 x: 0.29 against 0.15 to
 #: 0.19 s); below 60 the estimate cannot tell the two apart (a maximum of 55 for both kinds on
@@ -127,7 +138,7 @@ def solve_banded(
 
 
 def refresh_banded(
-    problem: S.Problem, tol: float, max_iter: int, w_old: NDArray[np.float64]
+    problem: S.Problem, tol: float, max_iter: int, w_old: NDArray[np.float64], factor: int = 8
 ) -> S.Solution:
     """``Field.update``'s solve: on large deep fields the banded solve (falling back to what
     follows), elsewhere ``fastsolve.solve_peeled_fast`` warm-started from ``w_old`` as before.
@@ -145,7 +156,7 @@ def refresh_banded(
         return unbanded()
     if float(w_old[reach].max()) < DEEP:  # the coarse estimate lies below the fine W
         return unbanded()
-    return solve_banded(problem, tol, max_iter, fallback=unbanded)
+    return solve_banded(problem, tol, max_iter, factor=factor, fallback=unbanded)
 
 
 class _Rounds:

@@ -375,9 +375,9 @@ def _solve(
         "direct": lambda: S.solve_direct(problem),
         "multigrid": lambda: S.solve_multigrid(problem, tol_v, iters),
         "multigrid-log": lambda: (
-            B.solve_banded(problem, tol_v, iters)
+            B.solve_banded(problem, tol_v, iters, factor=B.factor_for(grid.resolution))
             if warm is None
-            else B.refresh_banded(problem, tol_v, iters, warm)
+            else B.refresh_banded(problem, tol_v, iters, warm, B.factor_for(grid.resolution))
         ),
         "multigrid-log-peeled": lambda: (
             S.solve_peeled(problem, tol_v, iters)

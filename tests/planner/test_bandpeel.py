@@ -179,3 +179,7 @@ def test_update_on_a_dense_lot_solves_banded_and_equals_a_fresh_solve():
     resolved = new.reachable & (unbanded.v() > 1e-8)
     assert np.abs(new.potential - unbanded.potential)[resolved].max() < 1e-4
     assert descent_success(new)[new.reachable].all()
+
+
+def test_the_estimate_grid_is_about_0_8_m_whatever_the_resolution():
+    assert [B.factor_for(h) for h in (0.05, 0.1, 0.2, 0.25, 0.5, 1.0)] == [16, 8, 4, 3, 2, 2]
