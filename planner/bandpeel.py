@@ -18,14 +18,16 @@ precision tol / floor), else the banded result is discarded and the unbanded def
 The estimate: the same problem on a grid ``factor`` times coarser (a coarse cell is free when at
 least half of its children are), solved by the unbanded default (about 11 ms at 1000 x 600),
 each region's estimate shifted to agree with the accepted values on its boundary (a coarse W
-under-estimates the fine one more the deeper it goes, so the shift errs on the safe side: the
-verified gaps are 14 to 16 for a margin of 12 on the dense lots). Each region warm-starts from
+mostly under-estimates the fine one, more the deeper it goes, so the shift errs on the safe
+side: the verified gaps are 14 to 16 for a margin of 12 on the dense lots; where it does not,
+the verification catches it). Each region warm-starts from
 the values the regions before it computed there (seeding from the estimate took more
 iterations), and the regions left by one region need no round of their own: they touch no other.
 
-Measured (``python bench/planner.py --dense``, 1000 x 600 at 0.1 m, 70 and 90 % of bays taken):
-the cells solved fall from about 3.2 to 1.8 per cell, 0.19 to 0.25 s against 0.41 to 0.49 s for
-the unbanded default; V within 3.5e-13 of it, W within 4e-5 where V > 1e-8, and where the
+Measured (``python bench/planner.py --dense``, 1000 x 600 at 0.1 m, 70 and 90 % of bays taken,
+load 2.6 to 3): the cells solved fall from about 3.2 to 1.8 per cell, 0.18 to 0.22 s against
+0.38 to 0.47 s for the unbanded default (2.0 to 2.5 x; 2.3 to 2.6 x at 0.05 m, 2.7 x on a
+12 x 60 bay lot); V within 3.5e-13 of it, W within 4e-5 where V > 1e-8, and where the
 unbanded solve needed no peeling and left W coarse (0.75 off on the 70 % lot at 0.25 m) the
 banded W is within 1.5e-5 of log-space Newton. Small or shallow fields (``MIN_CELLS``,
 ``DEEP``: e2's grid, the 35 % lot) are solved unbanded, bit for bit as before.
