@@ -18,6 +18,7 @@ from sumo_net import LeavingCar, LotGeometry
 
 REVERSE_SPEED = 1.0  # [m/s] while backing out
 HANDOVER_PAUSE = 1.0  # [s] standing still on the lane before driving off
+DRIVE_SPEED = 2.5  # [m/s] then at most (a car park's pace; the lanes' limit is 5 m/s)
 WATCH = 1.5  # [m] behind its rear bumper that a reversing car keeps free of the ego
 WATCH_SIDE = 0.3  # [m] either side of it
 
@@ -144,6 +145,7 @@ class PullOut:
                     api.changeTarget(self.twin_id, route[-1])
                 api.setSpeedMode(self.twin_id, 31)
                 api.setSpeed(self.twin_id, -1.0)
+                api.setMaxSpeed(self.twin_id, DRIVE_SPEED)
                 self.phase = "driving"
             else:
                 centre, heading = self._pose()
