@@ -18,6 +18,7 @@ from sumo_net.lot import EGO_LENGTH, EGO_WIDTH, ISLAND_WIDTH, Bay, LotSpec, Pose
 from sumo_net.random_gen import is_solvable, random_scenario
 from sumo_net.resolve import resolve_scenario
 from sumo_net.scenario import (
+    AisleStop,
     LeavingCar,
     Scenario,
     TrafficCar,
@@ -49,6 +50,7 @@ __all__ = [
     "ScenarioError",
     "TpcapCase",
     "TrafficCar",
+    "AisleStop",
     "VehicleSpec",
     "analytic_geometry",
     "build",

@@ -417,6 +417,13 @@ def _routes(scenario: Scenario, geometry: LotGeometry, warmup: float) -> str:
         )
     for car in scenario.traffic:
         t = warmup + car.depart
+        stop = ""
+        if car.stop is not None:  # in the aisle, on the edge's only lane (not parking)
+            st = car.stop
+            stop = (
+                f'        <stop lane="{st.edge}_0" endPos="{_a(st.pos)}" '
+                f'duration="{_a(st.duration)}"/>\n'
+            )
         entries.append(
             (
                 t,
@@ -424,6 +431,7 @@ def _routes(scenario: Scenario, geometry: LotGeometry, warmup: float) -> str:
                 f'departSpeed="desired" departLane="best" '
                 f'speedFactor="{_a(car.speed / LOT_SPEED)}">\n'
                 f'        <route edges="{" ".join(car.route)}"/>\n'
+                f"{stop}"
                 "    </vehicle>",
             )
         )

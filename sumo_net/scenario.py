@@ -37,13 +37,31 @@ BUILTINS = ("e1", "e2", "e3")
 
 
 @dataclass(frozen=True)
+class AisleStop:
+    """A stop in the aisle, not in a bay: the car stands on ``edge`` with its front bumper
+    ``pos`` [m] along it for ``duration`` [s] (a car letting a passenger out, a delivery van)."""
+
+    edge: str
+    pos: float  # [m] from the edge's start
+    duration: float  # [s]
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.edge, str) or not self.edge:
+            raise ScenarioError(f"traffic stop edge = {self.edge!r}; give an edge id of the route")
+        _number(self, "pos", 0.0, 1e4, "traffic stop pos", "m")
+        _number(self, "duration", 0.1, 1e5, "traffic stop duration", "s")
+
+
+@dataclass(frozen=True)
 class TrafficCar:
-    """A background car (SUMO id ``car_{id}``) driving ``route`` from ``depart`` [s]."""
+    """A background car (SUMO id ``car_{id}``) driving ``route`` from ``depart`` [s], with an
+    optional ``stop`` in an aisle on the way."""
 
     id: str
     route: tuple[str, ...]
     depart: float  # [s] after the ego's start
     speed: float  # [m/s] desired speed
+    stop: AisleStop | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not ID_RE.match(self.id):
@@ -53,6 +71,11 @@ class TrafficCar:
         object.__setattr__(self, "route", _route(self.route, f"traffic {self.id!r} route"))
         _number(self, "depart", 0.0, 1e5, f"traffic {self.id!r} depart", "s")
         _number(self, "speed", 0.1, MAX_SPEED, f"traffic {self.id!r} speed", "m/s")
+        if self.stop is not None and self.stop.edge not in self.route:
+            raise ScenarioError(
+                f"traffic {self.id!r} stop edge = {self.stop.edge!r} is not on its route "
+                f"{list(self.route)}; stop on one of its edges"
+            )
 
 
 @dataclass(frozen=True)
@@ -347,7 +370,8 @@ _OBSTACLE_KEYS = {"polygon"}
 _VEHICLE_KEYS = {"wheelbase", "front_overhang", "rear_overhang", "width", "max_steer"}
 _EGO_KEYS = {"start", "goal_bay", "goal", "park"}
 _OCC_KEYS = {"bays", "fraction", "seed"}
-_TRAFFIC_KEYS = {"id", "route", "depart", "speed"}
+_TRAFFIC_KEYS = {"id", "route", "depart", "speed", "stop"}
+_STOP_KEYS = {"edge", "pos", "duration"}
 _LEAVING_KEYS = {"bay", "leave_time", "route"}
 NAMED_STARTS = ("entrance",)
 
@@ -418,9 +442,17 @@ def _cars_from(data: dict[str, Any]) -> tuple[list[TrafficCar], list[LeavingCar]
     traffic = []
     for t in _table_list(data, "traffic"):
         _keys(t, _TRAFFIC_KEYS, "traffic", ("id", "route", "depart", "speed"))
-        traffic.append(
-            TrafficCar(str(t["id"]), _route(t["route"], "traffic.route"), t["depart"], t["speed"])
-        )
+        stop = None
+        if "stop" in t:
+            st = t["stop"]
+            if not isinstance(st, dict):
+                raise ScenarioError(
+                    f"traffic stop = {st!r}; give a table {{edge = .., pos = .., duration = ..}}"
+                )
+            _keys(st, _STOP_KEYS, "traffic.stop", tuple(sorted(_STOP_KEYS)))
+            stop = AisleStop(st["edge"], st["pos"], st["duration"])
+        route = _route(t["route"], "traffic.route")
+        traffic.append(TrafficCar(str(t["id"]), route, t["depart"], t["speed"], stop))
     return traffic, leaving
 
 
@@ -602,6 +634,12 @@ def scenario_to_toml(scenario: Scenario) -> str:
     for c in s.traffic:
         out += ["", "[[traffic]]", f"id = {_toml_value(c.id)}", f"route = {_toml_value(c.route)}"]
         out += [f"depart = {c.depart!r}", f"speed = {c.speed!r}"]
+        if c.stop is not None:
+            st = c.stop
+            out.append(
+                f"stop = {{ edge = {_toml_value(st.edge)}, pos = {st.pos!r}, "
+                f"duration = {st.duration!r} }}"
+            )
     for lv in s.leaving:
         out += ["", "[[leaving]]", f"bay = {_toml_value(lv.bay)}"]
         out += [f"leave_time = {lv.leave_time!r}", f"route = {_toml_value(lv.route)}"]

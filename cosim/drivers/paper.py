@@ -392,10 +392,12 @@ class PaperDriver:
         return self._replan_around(obs)
 
     def _standing_near(self, obs: Observation) -> np.ndarray:
-        """Which cars (bool (n,)) stand within ``UNPLANNED_REACH`` of the ego and are not
-        parked (so not in the plan): a car that pulled out and waits in the aisle, say."""
+        """Which cars (bool (n,)) stand within ``UNPLANNED_REACH`` of the ego, or across the
+        route ahead (the blockers), and are not parked (so not in the plan): a car that pulled
+        out and waits in the aisle, a van stopped in it."""
         cars, s = obs.others, obs.ego
         near = np.hypot(*(cars.centres - [s.x, s.y]).T) < UNPLANNED_REACH
+        near |= np.array([c in self._blockers for c in cars.ids], dtype=bool)
         return np.asarray(~cars.parked & ~cars.moving & near)
 
     def _grown(self, obs: Observation, which: np.ndarray) -> np.ndarray:

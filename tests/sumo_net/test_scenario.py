@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from sumo_net import (
+    AisleStop,
     LeavingCar,
     LotSpec,
     Pose,
@@ -64,6 +65,15 @@ def test_base_toml_loads(tmp_path: Path) -> None:
     assert resolve_scenario(str(p)) == s
 
 
+def test_a_stop_in_the_aisle_loads_and_round_trips(tmp_path: Path) -> None:
+    data = _data()
+    data["traffic"][0]["stop"] = {"edge": "a0e", "pos": 12.5, "duration": 30.0}
+    s = scenario_from_dict(data)
+    assert s.traffic[0].stop == AisleStop("a0e", 12.5, 30.0)
+    back = load_scenario(save_scenario(s, tmp_path / "s.toml"))
+    assert back == s
+
+
 @pytest.mark.parametrize("ref", ["e1", "e2", "random:3"])
 def test_toml_round_trip(ref: str, tmp_path: Path) -> None:
     s = resolve_scenario(ref)
@@ -103,6 +113,10 @@ def _set(d: dict, path: str, value: object) -> dict:
         ("traffic.0.route", ["in", "a5e"], r"traffic 'a' route: unknown edge 'a5e'; allowed"),
         ("traffic.0.route", ["in", "a0w"], r"edge 'a0w' does not follow 'in'.*allowed after"),
         ("traffic.0.speed", -1.0, r"traffic 'a' speed = -1\.0 is out of range"),
+        ("traffic.0.stop", {"edge": "a1e", "pos": 5.0, "duration": 9.0}, r"is not on its route"),
+        ("traffic.0.stop", {"edge": "a0e", "pos": 5.0}, r"missing key traffic\.stop\.duration"),
+        ("traffic.0.stop", {"edge": "a0e", "pos": -1, "duration": 9}, r"stop pos = -1 is out of"),
+        ("traffic.0.stop", "soon", r"traffic stop = 'soon'; give a table"),
         ("leaving.0.bay", "r1b6", r"leaving\.bay = 'r1b6' has no parked car"),
         ("leaving.0.route", ["a1e", "out"], r"route must start with one of \('a0e', 'a0w'\)"),
         ("leaving.0.leave_time", "soon", r"leave_time = 'soon' is not a number"),

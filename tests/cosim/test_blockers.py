@@ -1,0 +1,96 @@
+"""Cars that are not parked and stand across the route, closed loop in real SUMO.
+
+- A car pulls out of the bay next to the goal and drives down the aisle towards the ego. It waits
+  for the ego (held by the yielding, which sees the ego in its way) while the ego waits for it (it
+  stands across the route). The ego makes room, lets it pass and parks.
+- A van stops in the aisle (a SUMO stop on the lane, not in a bay) 18 m beyond where the ego
+  first sees it across its route: the ego plans round it and parks beyond it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim import RunConfig, run_scenario
+from cosim.runs.result import RunResult
+from sumo_net import load_scenario
+
+pytestmark = [pytest.mark.sumo, pytest.mark.slow]
+
+ONCOMING = """name = "oncoming_pull_out"
+timeout = 120.0
+[lot]
+rows = 2
+bays_per_row = 9
+bay_width = 2.7
+bay_length = 5.4
+aisle_width = 6.5
+bay_angle = 1.5707963267948966
+entrance = "west"
+exit = "west"
+[ego]
+start = { x = 3.5, y = 7.1, psi = 0.0 }
+goal_bay = "r1b6"
+[occupancy]
+bays = ["r0b0", "r0b4", "r0b5", "r0b6", "r0b7", "r0b8", "r1b0", "r1b1", "r1b2", "r1b3", "r1b4",
+        "r1b5", "r1b7", "r1b8"]
+[[leaving]]
+bay = "r1b7"
+leave_time = 6.0
+route = ["a0w", "out"]
+"""
+
+
+def test_the_ego_makes_room_for_a_car_that_waits_for_it(tmp_path):
+    path = tmp_path / "oncoming.toml"
+    path.write_text(ONCOMING)
+    raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0))
+    s = raw.summary
+    assert s["outcome"] == "reached_goal", s
+    assert s["made_way"] >= 1
+    assert s["min_clearance_m"] > 0.0
+    run = RunResult.from_raw(raw)
+    car = run.tracks[run.tracks["id"] == "leave_r1b7"]
+    # the car drove on past the ego, to the west end of the aisle
+    assert car["x"].min() < run.steps["x"].min() + 5.0
+
+
+VAN = """name = "van_in_the_aisle"
+timeout = 120.0
+[lot]
+rows = 2
+bays_per_row = 14
+aisle_width = 6.5
+bay_angle = 1.5707963267948966
+entrance = "west"
+exit = "west"
+[ego]
+start = "entrance"
+goal_bay = "r1b12"
+[occupancy]
+bays = ["r0b1", "r0b3", "r0b4", "r0b8", "r0b9", "r1b2", "r1b5", "r1b6", "r1b9", "r1b11", "r1b13"]
+[[traffic]]
+id = "van"
+route = ["a0e", "a0w", "out"]
+depart = 0.0
+speed = 3.0
+stop = { edge = "a0e", pos = 20.0, duration = 300.0 }
+"""
+
+
+def test_the_ego_plans_round_a_van_stopped_in_the_aisle(tmp_path):
+    path = tmp_path / "van.toml"
+    path.write_text(VAN)
+    raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0))
+    s = raw.summary
+    assert s["outcome"] == "reached_goal", s
+    assert s["min_clearance_m"] > 0.2
+    run = RunResult.from_raw(raw)
+    van = run.tracks[run.tracks["id"] == "car_van"]
+    stood = van[van["speed"] == 0.0]
+    x_van = float(stood["x"].iloc[0])
+    assert np.ptp(stood["x"]) < 1e-6  # it stood at its stop, on the lane, all along
+    assert not van["parked"].any()  # a stop in the aisle is not parking
+    passed = run.steps[run.steps["x"] > x_van + 3.0]
+    assert len(passed) and (passed["t"].iloc[0] < stood["t"].iloc[-1])  # passed while it stood
