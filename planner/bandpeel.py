@@ -47,6 +47,9 @@ from planner import fastsolve as F
 from planner import solvers as S
 
 #: Width [in W = -log V] beyond the kept band that each round also solves.
+# regions solved one by one before giving up (the caller then solves unbanded): 41-74 on the
+# dense bench lots; a refreshed field in random:9 (policy replan) split into 50 000 and more
+MAX_REGIONS = 300
 MARGIN = 12.0
 #: Smallest verified gap [in W] between kept cells and the cut cells of their round.
 VERIFY = 11.5
@@ -177,10 +180,11 @@ class _Rounds:
         self.converged = True
         self.cuts: list[tuple[NDArray[np.int64], NDArray[np.int64], float]] = []
 
-    def run(self, deep: NDArray[np.bool_], max_regions: int = 100_000) -> None:
+    def run(self, deep: NDArray[np.bool_], max_regions: int = MAX_REGIONS) -> None:
         """Solve every connected region of ``deep`` (a mask with a ring of False cells), then
         what each leaves, until every cell is accepted. What one region leaves touches no other
-        region's cells, so they need not go in rounds: a stack of (row, column, mask) boxes."""
+        region's cells, so they need not go in rounds: a stack of (row, column, mask) boxes.
+        More than ``max_regions`` regions: not converged (the caller falls back)."""
         stack = [(0, 0, deep)]
         count = 0
         while stack:
