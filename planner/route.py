@@ -38,6 +38,7 @@ from planner.marks import arc_length, orientation_marks
 FloatArray = NDArray[np.float64]
 #: ``resolve(blocked)`` → a field solved with the points ``blocked`` (n, 2) [m] made obstacles.
 Resolver = Callable[[FloatArray], Field]
+FREE_REACH = 2.0  # [m] a start in the inflated obstacles descends from a free cell this near
 
 
 @dataclass(frozen=True)
@@ -178,13 +179,13 @@ class RoutePlanner:
         original = self.field
         while True:
             try:
-                field_path = self.field.descend((float(s[0]), float(s[1])))
+                field_path = self._descend(s)
             except NoPathError:
                 if self.field is original:
                     raise
                 # the closed gaps cut the goal off: back to the first field, one manoeuvre
                 self.field, self.cost_to_go = original, field_cost_to_go(original)
-                field_path = self.field.descend((float(s[0]), float(s[1])))
+                field_path = self._descend(s)
                 return self._assemble(field_path, [self._search(s)], whole=True)
             route = self.band(field_path) if self.band is not None else resample(field_path)
             cut = _cut(route, cfg.approach_distance)
@@ -203,6 +204,19 @@ class RoutePlanner:
             if self.resolve is None or self.closed_gaps >= cfg.max_gap_closures:
                 return self._assemble(field_path, [self._search(s)], whole=True)
             self._close_gap(self.resolve, poses, bad)
+
+    def _descend(self, start: FloatArray) -> FloatArray:
+        """The field's path (k, 2) from ``start``. A car can stand where a point may not: closer
+        to an obstacle than the field's inflation (an avoidance left it there). The path then
+        starts at the nearest cell within ``FREE_REACH`` from which the field descends."""
+        x, y = float(start[0]), float(start[1])
+        try:
+            return self.field.descend((x, y))
+        except NoPathError:
+            near = nearest_reachable(self.field, (x, y), FREE_REACH)
+            if near is None:
+                raise
+            return np.vstack([[x, y], self.field.descend(near)])
 
     def plan_out_and_in(
         self, start: ArrayLike, distances: tuple[float, ...] = (3.0, 2.0)
@@ -361,6 +375,31 @@ class RoutePlanner:
             closed_gaps=self.closed_gaps,
             whole_manoeuvre=whole,
         )
+
+
+def nearest_reachable(
+    field: Field, point: tuple[float, float], reach: float
+) -> tuple[float, float] | None:
+    """Centre [m] of the cell nearest to ``point`` within ``reach`` [m] that is free and
+    connected to the goal in ``field`` (None where there is none)."""
+    grid = field.grid
+    res = grid.resolution
+    n = int(math.ceil(reach / res))
+    ny, nx = field.reachable.shape
+    i0 = int(math.floor((point[0] - grid.origin[0]) / res))
+    j0 = int(math.floor((point[1] - grid.origin[1]) / res))
+    ia, ib = max(i0 - n, 0), min(i0 + n + 1, nx)
+    ja, jb = max(j0 - n, 0), min(j0 + n + 1, ny)
+    if ia >= ib or ja >= jb:
+        return None
+    jj, ii = np.nonzero(field.reachable[ja:jb, ia:ib])
+    if not len(ii):
+        return None
+    cx = grid.origin[0] + (ii + ia + 0.5) * res
+    cy = grid.origin[1] + (jj + ja + 0.5) * res
+    d = np.hypot(cx - point[0], cy - point[1])
+    k = int(np.argmin(d))
+    return (float(cx[k]), float(cy[k])) if d[k] <= reach else None
 
 
 def manoeuvre_marks(m: Manoeuvre, spacing: float) -> FloatArray:

@@ -12,7 +12,7 @@ from cosim.config import RunConfig
 from cosim.drivers.plan import make_plan
 from cosim.world.geometry import overlaps
 from planner import CarShape, manoeuvre_marks
-from sumo_net import analytic_geometry, load_scenario, parked_footprints
+from sumo_net import analytic_geometry, load_scenario, parked_footprints, resolve_scenario
 
 ROWS, BAYS = 4, 14
 
@@ -82,3 +82,21 @@ def test_manoeuvre_marks_end_each_gear_at_its_cusp():
     cusp = int(np.flatnonzero(np.diff(marks[:, 3]))[0])
     assert marks[cusp, 0] == pytest.approx(2.0)  # the last forward mark is the cusp
     assert marks[-1, 0] == pytest.approx(0.5) and marks[-1, 3] == -1
+
+
+def test_a_car_closer_to_a_parked_car_than_the_fields_inflation_still_gets_a_route():
+    # where an avoidance left the car in random:4 (policy replan), 2.1 m from its goal: its rear
+    # axle in the field's inflated obstacles (the field keeps a point 1.05 m from everything),
+    # its rectangle clear of the parked cars. The field's descent alone cannot start there.
+    plan, geometry, parked = plan_for(resolve_scenario("random:4"))
+    start = (60.63, 33.85, 0.95)
+    i, j = plan.grid.world_to_cell(start[0], start[1])
+    assert plan.grid.occupied[j, i]
+    car = plan.router.car
+    assert not exact_collisions(np.array([start]), parked, car).any()
+    assert plan.replan(start)
+    route = plan.current
+    assert np.allclose(route.poses[0, :2], start[:2], atol=0.05)
+    assert not exact_collisions(route.poses, parked, car).any()
+    end = route.poses[-1]
+    assert np.min(np.hypot(*(plan.goals[:, :2] - end[:2]).T)) < 0.15
