@@ -94,14 +94,15 @@ def test_e2_smooth_avoids_the_crossing_car_and_hands_back(runs):
 
 @pytest.mark.parametrize("name", ["e1", "e2"])
 def test_paper_policy_parks_too_and_switches_hard(runs, name):
-    paper, smooth = runs[(name, "paper")].summary, runs[(name, "smooth")].summary
+    paper = runs[(name, "paper")].summary
     assert paper["outcome"] == "reached_goal"
     assert paper["min_clearance_m"] >= MIN_CLEARANCE
-    # the paper's hard switch never blends; ours does
+    # the paper's hard switch never blends; ours does where the avoider takes over (waiting
+    # for a car across the route is braking at once, not a blend)
     assert "blend" not in set(runs[(name, "paper")].steps["mode"].astype(str))
-    assert smooth["switches"] == 0 or "blend" in set(
-        runs[(name, "smooth")].steps["mode"].astype(str)
-    )
+    steps = runs[(name, "smooth")].steps
+    reasons = set(steps["reason"].astype(str))
+    assert not reasons & {"conflict", "emergency"} or "blend" in set(steps["mode"].astype(str))
 
 
 def test_same_seed_gives_identical_steps(runs, tmp_path):
