@@ -58,6 +58,7 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "no_path_reason",
     "wall_time_s",
     "corrections",
+    "made_way",
 )
 
 #: metric name -> (unit, formula / definition). The README table is generated from this.
