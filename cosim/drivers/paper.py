@@ -11,11 +11,14 @@ is held.
 The route is a car's (see :mod:`cosim.drivers.plan`): the field's path where the car fits, and
 manoeuvres with reverse stretches where it does not; the marks carry the gear, the tracker stops
 at each cusp before the gear changes, and while reversing the supervisor stops and waits for
-hazards instead of engaging the (forward-looking) avoider. Three things make the driver plan
-again from where the car stands: a hand-back from the avoider (``smooth``), a car that has run
-out of marks away from the goal (a correction: a short manoeuvre back into line), and a car that
-has stood still for ``TRAP_TIME`` without reaching the goal. Where no drivable route exists (at
-the start, or after ``MAX_CORRECTIONS``), it brakes and gives up: the run ends as ``no_path``.
+hazards instead of engaging the (forward-looking) avoider. These make the driver plan again
+from where the car stands: a hand-back from the avoider (``smooth``), an avoider that holds on
+only because the marks are out of reach (``smooth``: join the route again), a car that has run
+out of marks away from the goal (a correction: a short manoeuvre back into line), a car that
+has stood still for ``TRAP_TIME`` without reaching the goal, and a car that is not parked
+standing across the route ahead (wait, then plan round it; where it waits for the ego in turn,
+make room first: :mod:`cosim.drivers.makeway`). Where no drivable route exists (at the start, or
+after ``MAX_CORRECTIONS``), it brakes and gives up: the run ends as ``no_path``.
 """
 
 from __future__ import annotations
@@ -441,7 +444,8 @@ class PaperDriver:
         """Making room: drive to the pose, wait there until the cars have gone, then a new
         route to the goal (see :class:`MakingWay`)."""
         way = self._making_way
-        assert way is not None
+        if way is None:
+            raise RuntimeError("_make_room is only called while making room")
         if not self.tracker.done:
             return self._decide(obs, point, cte)
         near = self._standing_near(obs)

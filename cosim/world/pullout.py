@@ -71,10 +71,10 @@ class PullOut:
                 return lane_id
         raise KeyError(f"leaving car of bay {self.car.bay}: route edge {edge!r} has no lane")
 
-    def _pose(self) -> tuple[np.ndarray, float]:
-        """Body centre and heading [rad] at the current arc length."""
+    def _pose(self, at: float | None = None) -> tuple[np.ndarray, float]:
+        """Body centre and heading [rad] at arc length ``at`` [m] (default: the current one)."""
         cum = self._cum
-        s = min(self.s, cum[-1])
+        s = min(self.s if at is None else at, cum[-1])
         i = int(min(np.searchsorted(cum, s), len(cum) - 1))
         j = max(i, 1)
         motion = self._curve[j] - self._curve[j - 1]
@@ -84,18 +84,15 @@ class PullOut:
     def keep_out(self) -> np.ndarray:
         """Rectangles (m, 4, 2) of the strips it will test on the rest of its reversing curve
         (every 0.5 m): where the ego must not stand for the car to back out."""
-        s0 = self.s
-        rects = []
-        for s in [*np.arange(s0, self.total, 0.5), self.total]:
-            self.s = float(s)
-            rects.append(self._strip())
-        self.s = s0
-        return np.array(rects)
+        return np.array(
+            [self._strip(float(s)) for s in [*np.arange(self.s, self.total, 0.5), self.total]]
+        )
 
-    def _strip(self) -> np.ndarray:
-        """The strip (4, 2) it is about to back into: its next ``WATCH`` metres behind it,
-        ``WATCH_SIDE`` wider either side than the car; it waits while the ego is in it."""
-        centre, heading = self._pose()
+    def _strip(self, at: float | None = None) -> np.ndarray:
+        """The strip (4, 2) it is about to back into at arc length ``at`` (default: now): its
+        next ``WATCH`` metres behind it, ``WATCH_SIDE`` wider either side than the car; it waits
+        while the ego is in it."""
+        centre, heading = self._pose(at)
         ahead = centre - 0.5 * WATCH * np.array([math.cos(heading), math.sin(heading)])
         return _rect(ahead, heading, self.length + WATCH, self.width + 2 * WATCH_SIDE)
 

@@ -1,10 +1,10 @@
 """Background traffic seen from the ego: velocities from positions, and 2-D yielding to the ego.
 
-SUMO's cars react to the ego only when it is mapped onto their own lane ahead of them (see
-../shared/SUMO_NOTES.md), so the world makes them yield in 2-D itself: a car whose forward corridor
-the ego's footprint blocks is held (``setSpeed(0)``) until it is free again. The corridor
-follows the lanes SUMO will drive the car along, so a car turning into the aisle where the ego
-stands is held too.
+SUMO would see the ego only through its lane mapping (see ../shared/SUMO_NOTES.md), so its cars
+are told to ignore the ego (:class:`SumoAdapter`) and the world makes them yield in 2-D itself: a
+car whose corridor the ego's footprint blocks is held (``setSpeed(0)``) until it is free again.
+The corridor follows the lanes SUMO will drive the car along, so a car turning into the aisle
+where the ego stands is held too.
 """
 
 from __future__ import annotations
