@@ -150,10 +150,7 @@ def sonar_scan(
     bit for bit, and the same draws from ``rng`` as :func:`sonar_scan_reference`; the ray-edge
     intersections run in one compiled loop (:mod:`control._sonar_kernel`).
     """
-    if (config.noise_std > 0 or config.dropout > 0) and rng is None:
-        raise ControlError(
-            "sonar_scan needs a numpy Generator (rng=...) when noise_std or dropout is set"
-        )
+    _check_rng(config, rng)
     r = _obstacles(rects, (4, 2), "rects")
     s = _obstacles(segments, (2, 2), "segments")
     rel, t_body = _beam_layout(config, params)
@@ -163,6 +160,13 @@ def sonar_scan(
     ang = state.psi + rel
     ranges = scan_ranges(cx, cy, np.cos(ang), np.sin(ang), t_body, r, s, config.max_range)
     return _imperfect(ranges, config, rng)
+
+
+def _check_rng(config: SonarConfig, rng: np.random.Generator | None) -> None:
+    if (config.noise_std > 0 or config.dropout > 0) and rng is None:
+        raise ControlError(
+            "sonar_scan needs a numpy Generator (rng=...) when noise_std or dropout is set"
+        )
 
 
 def _imperfect(
@@ -187,10 +191,7 @@ def sonar_scan_reference(
 ) -> FloatArray:
     """:func:`sonar_scan` in plain numpy, all beams against all edges as matrices: the reference
     the compiled scan is tested against (and the benchmark's baseline)."""
-    if (config.noise_std > 0 or config.dropout > 0) and rng is None:
-        raise ControlError(
-            "sonar_scan needs a numpy Generator (rng=...) when noise_std or dropout is set"
-        )
+    _check_rng(config, rng)
     segs = _as_segments(rects, segments)
     c, s = math.cos(state.psi), math.sin(state.psi)
     rc = params.rear_to_centre

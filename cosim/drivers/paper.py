@@ -448,8 +448,7 @@ class PaperDriver:
             raise RuntimeError("_make_room is only called while making room")
         if not self.tracker.done:
             return self._decide(obs, point, cte)
-        near = self._standing_near(obs)
-        standing = {c for c, m in zip(obs.others.ids, near, strict=True) if m}
+        standing = set(_ids(obs, self._standing_near(obs)))
         if way.done_waiting(obs.t, set(obs.yielding), standing):
             self._making_way = None
             if not self._replan_around(obs):

@@ -382,25 +382,34 @@ def _length(line: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum())
 
 
-def _cut(line: np.ndarray, s: float) -> np.ndarray:
-    """The part of polyline ``line`` (k, 2) beyond arc length ``s`` [m]."""
+def _cum(line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segment lengths (k-1,) and cumulative arc length (k,) [m] of polyline ``line`` (k, 2)."""
     seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    if s <= 0:
-        return line
-    if s >= cum[-1]:
-        return line[-1:]
+    return seg, np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def _point_at(line: np.ndarray, s: float) -> tuple[int, np.ndarray]:
+    """The segment of polyline ``line`` (k, 2) that arc length ``s`` [m] (0 < s < its length)
+    falls on, and the point there."""
+    seg, cum = _cum(line)
     i = int(np.searchsorted(cum, s, side="right")) - 1
     u = (s - cum[i]) / max(seg[i], 1e-12)
-    return np.vstack([line[i] + u * (line[i + 1] - line[i]), line[i + 1 :]])
+    return i, line[i] + u * (line[i + 1] - line[i])
+
+
+def _cut(line: np.ndarray, s: float) -> np.ndarray:
+    """The part of polyline ``line`` (k, 2) beyond arc length ``s`` [m]."""
+    if s <= 0:
+        return line
+    if s >= _cum(line)[1][-1]:
+        return line[-1:]
+    i, p = _point_at(line, s)
+    return np.vstack([p, line[i + 1 :]])
 
 
 def _truncate(line: np.ndarray, s: float) -> np.ndarray:
     """The first ``s`` [m] of polyline ``line`` (k, 2)."""
-    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    if s >= cum[-1]:
+    if s >= _cum(line)[1][-1]:
         return line
-    i = int(np.searchsorted(cum, s, side="right")) - 1
-    u = (s - cum[i]) / max(seg[i], 1e-12)
-    return np.vstack([line[: i + 1], line[i] + u * (line[i + 1] - line[i])])
+    i, p = _point_at(line, s)
+    return np.vstack([line[: i + 1], p])

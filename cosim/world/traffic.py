@@ -74,11 +74,11 @@ def corridor(cars: OtherCars, i: int, reach: float, paths: Paths | None = None) 
     check models it; where that is None or not given, it runs straight ahead."""
     h = cars.headings[i : i + 1]
     length, width = float(cars.lengths[i]), float(cars.widths[i] + CORRIDOR_WIDEN)
-    body = rectangles(cars.centres[i : i + 1], h, cars.lengths[i : i + 1], np.array([width]))
     path = paths(cars.ids[i], reach) if paths is not None else None
     if path is None or len(path) < 2:
         centre = cars.centres[i : i + 1] + reach / 2.0 * np.column_stack([np.cos(h), np.sin(h)])
         return rectangles(centre, h, np.array([length + reach]), np.array([width]))
+    body = rectangles(cars.centres[i : i + 1], h, cars.lengths[i : i + 1], np.array([width]))
     rear = cars.centres[i] - 0.5 * length * np.array([math.cos(h[0]), math.sin(h[0])])
     return np.concatenate([body, bodies_along(np.vstack([rear, path]), length, width)])
 
@@ -150,6 +150,8 @@ class Yielding:
     def __init__(self) -> None:
         self.held: set[str] = set()
         self.keep_out: dict[str, np.ndarray] = {}
+        # id -> (centre x, y [m], heading [rad]) its way was built at, and that way
+        self._ways: dict[str, tuple[tuple[float, float, float], np.ndarray]] = {}
 
     def update(
         self,
@@ -168,6 +170,14 @@ class Yielding:
                 sim.hold(vid, False)
         self.held = now_held
         index = {vid: i for i, vid in enumerate(cars.ids)}
-        self.keep_out = {
-            vid: corridor(cars, index[vid], KEEP_OUT, sim.path_ahead) for vid in sorted(now_held)
-        }
+        keep_out = {}
+        for vid in sorted(now_held):
+            i = index[vid]
+            where = (float(cars.centres[i, 0]), float(cars.centres[i, 1]), float(cars.headings[i]))
+            known = self._ways.get(vid)
+            if known is None or known[0] != where:  # a held car stands: its way is known
+                known = (where, corridor(cars, i, KEEP_OUT, sim.path_ahead))
+            keep_out[vid] = known[1]
+            self._ways[vid] = known
+        self.keep_out = keep_out
+        self._ways = {vid: self._ways[vid] for vid in keep_out}
