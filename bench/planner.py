@@ -9,9 +9,10 @@ direct solve. Slow methods are skipped where their predicted time exceeds --limi
 Tables of the field-follows-traffic issue (any of these flags runs only the tables named):
 
 - ``--dense``: dense lots (70 % and 90 % of bays taken, ``--dense-size``, default 1000x600): the
-  default (banded peeling) against the default before banding (``multigrid-log-peeled``, the
-  baseline of the ratios), the fast method, the kernels of 0343bf1 and the paper's
-  Gauss-Seidel, side by side.
+  default (banded peeling, one compiled call per region) against the banded default before it
+  (b2acfee, verbatim below; ratio "b2acfee / time"), the default before banding
+  (``multigrid-log-peeled``, the baseline of dV and dW), the fast method, the kernels of 0343bf1
+  and the paper's Gauss-Seidel, side by side.
   Gauss-Seidel takes about a minute per lot at 1000x600; ``--gs-size 400x240`` runs it on a
   smaller grid instead (its ratio is then marked) and ``--no-gs`` skips it.
 - ``--refresh``: ``Field.update`` after one car moved against a fresh solve of the same grid, on
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -38,6 +40,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from planner import METHODS, Field, OccupancyGrid, descent_success, solve_field  # noqa: E402
 from planner import _kernels as K  # noqa: E402
+from planner import bandpeel as B  # noqa: E402
+from planner import fastsolve as F  # noqa: E402
 from planner import solvers as S  # noqa: E402
 from planner.synthetic import INFLATION, car_park, maze  # noqa: E402
 from planner.window import solve_window, window_error  # noqa: E402
@@ -46,6 +50,7 @@ NEW = "multigrid-log"  # the default: banded peeling on large deep fields (plann
 FAST = "multigrid-log-fast"  # the unbanded peeling with fused kernels
 TODAY = "multigrid-log-peeled"  # the default before banding: the baseline of the ratios
 BEFORE = "multigrid-log @0343bf1"  # TODAY with the kernels as before issue 11 (same values)
+BANDED = "multigrid-log @b2acfee"  # the banded default before the compiled solve (same values)
 
 
 # --- solvers.Multigrid and solvers.mg_pcg verbatim as of commit 0343bf1 (the baseline) ---
@@ -149,6 +154,151 @@ def solve_before(grid, goal) -> Field:
         return solve_field(grid, goal, method=TODAY)
     finally:
         S.mg_pcg = now
+
+
+# --- the banded default verbatim as of commit b2acfee (the "before" of the compiled solve) ---
+
+
+def coarse_estimate_b2ac(problem: S.Problem, factor: int, tol: float) -> NDArray[np.float64]:
+    """``bandpeel.coarse_estimate`` verbatim as of b2acfee: W on ``problem``'s padded raster
+    from the problem coarsened ``factor`` times (a coarse cell is free when at least half of
+    its children are free; the goal's cell always is), solved by ``solvers.solve_peeled``; fine
+    cells whose coarse cell is not connected to the goal take the value of the nearest coarse
+    cell that is."""
+    free = (problem.unknown | problem.goal)[1:-1, 1:-1]
+    ny, nx = free.shape
+    cy, cx = -(-ny // factor), -(-nx // factor)
+    padded = np.zeros((cy * factor, cx * factor), dtype=bool)
+    padded[:ny, :nx] = free
+    count = padded.reshape(cy, factor, cx, factor).sum(axis=(1, 3))
+    coarse_free = count * 2 >= factor * factor
+    gj, gi = (problem.gj - 1) // factor, (problem.gi - 1) // factor
+    coarse_free[gj, gi] = True
+    labels, _ = ndimage.label(coarse_free)
+    reach = labels == labels[gj, gi]
+    goal = np.zeros_like(reach)
+    goal[gj, gi] = True
+    cp = S.Problem(np.pad(reach & ~goal, 1), np.pad(goal, 1), gi + 1, gj + 1)
+    wc = S.solve_peeled(cp, tol, 200).values[1:-1, 1:-1]
+    known = reach & np.isfinite(wc)
+    if not known.all():
+        idx = ndimage.distance_transform_edt(~known, return_distances=False, return_indices=True)
+        wc = wc[idx[0], idx[1]]
+    fine = np.repeat(np.repeat(wc, factor, axis=0), factor, axis=1)[:ny, :nx]
+    return np.pad(fine, 1, constant_values=np.inf)
+
+
+def solve_banded_b2ac(problem: S.Problem, tol: float, max_iter: int, factor: int = 8) -> S.Solution:
+    """``bandpeel.solve_banded`` as of b2acfee (defaults, fresh solves): the banded default
+    before the compiled solve, the run labelling and the reused scratch memory."""
+    fallback = lambda: S.solve_peeled(problem, tol, max_iter)  # noqa: E731
+    n = int(problem.unknown.sum())
+    if n < B.MIN_CELLS or n == 0:
+        return fallback()
+    w_est = coarse_estimate_b2ac(problem, factor, tol)
+    if float(w_est[problem.unknown].max()) < B.DEEP:
+        return fallback()
+    w = np.full(problem.unknown.shape, np.inf)
+    w[problem.goal] = 0.0
+    rounds = RoundsB2ac(w, w_est, tol, max_iter, 1e-8, B.MARGIN)
+    rounds.run(problem.unknown.copy())
+    bad = K.descent_defects(w, problem.unknown)
+    if bad.any() or not rounds.converged or rounds.min_gap(w) < B.VERIFY:
+        sol = fallback()
+        return S.Solution(
+            sol.values, sol.variable, sol.iterations + rounds.its, sol.converged, sol.last_change
+        )
+    return S.Solution(w, "W", rounds.its, True, rounds.res)
+
+
+def solve_banded_before(grid, goal) -> Field:
+    """The default as of b2acfee (``solve_banded_b2ac`` in place of ``bandpeel.solve_banded``)."""
+    now = B.solve_banded
+    B.solve_banded = lambda problem, tol, max_iter, factor=8, **_: solve_banded_b2ac(  # type: ignore[assignment]
+        problem, tol, max_iter, factor
+    )
+    try:
+        return solve_field(grid, goal)
+    finally:
+        B.solve_banded = now
+
+
+class RoundsB2ac:
+    """``bandpeel._Rounds`` verbatim as of b2acfee (the banded default before the compiled
+    solve): every region solved by ``fastsolve.mg_pcg_stepwise`` (then ``mg_pcg_fast``)."""
+
+    def __init__(self, w, w_est, tol: float, max_iter: int, floor: float, margin: float):
+        self.w = w
+        self.w_est = w_est
+        self.est = np.full(w.shape, np.inf)  # this solve's own values, where resolved
+        self.tol = tol
+        self.max_iter = max_iter
+        self.floor = floor
+        self.reach = -math.log(floor) + margin
+        self.its = 0
+        self.res = 0.0
+        self.converged = True
+        self.cuts: list[tuple[NDArray[np.int64], NDArray[np.int64], float]] = []
+
+    def run(self, deep: NDArray[np.bool_], max_regions: int = B.MAX_REGIONS) -> None:
+        """Solve every connected region of ``deep`` (a mask with a ring of False cells), then
+        what each leaves, until every cell is accepted. What one region leaves touches no other
+        region's cells, so they need not go in rounds: a stack of (row, column, mask) boxes.
+        More than ``max_regions`` regions: not converged (the caller falls back)."""
+        stack = [(0, 0, deep)]
+        count = 0
+        while stack:
+            j0, i0, mask = stack.pop()
+            labels, _ = ndimage.label(mask)
+            for k, (sj, si) in enumerate(ndimage.find_objects(labels), start=1):
+                count += 1
+                if count > max_regions:
+                    self.converged = False
+                    return
+                a, b = sj.start - 1, si.start - 1
+                sub = labels[a : sj.stop + 1, b : si.stop + 1] == k
+                left = self._region(sub, j0 + a, i0 + b)
+                if left is None:
+                    continue
+                rows, cols = np.flatnonzero(left.any(axis=1)), np.flatnonzero(left.any(axis=0))
+                if rows.size:
+                    r0, r1, c0, c1 = rows[0] - 1, rows[-1] + 2, cols[0] - 1, cols[-1] + 2
+                    stack.append((j0 + a + r0, i0 + b + c0, left[r0:r1, c0:c1]))
+
+    def _region(self, sub: NDArray[np.bool_], j0: int, i0: int) -> NDArray[np.bool_] | None:
+        """Solve one connected region ``sub`` (its box at (j0, i0), a ring of False cells round
+        it); returns what it leaves (None: no boundary value, the region stays unreached)."""
+        h, wd = sub.shape
+        sw = self.w[j0 : j0 + h, i0 : i0 + wd]
+        se = self.w_est[j0 : j0 + h, i0 : i0 + wd]
+        w_ref, shift, found = K.band_boundary(sub, sw, se)
+        if not found:
+            return None
+        inside = np.empty_like(sub)  # the estimate, shifted to agree with the boundary, cuts
+        a0, a1, c0, c1, n = K.band_inside(sub, se, w_ref + self.reach - shift, inside)
+        if n == 0:
+            inside, (a0, a1, c0, c1) = sub, (0, h, 0, wd)
+        ins = inside[a0:a1, c0:c1]
+        box = sub[a0:a1, c0:c1]
+        bw = sw[a0:a1, c0:c1]
+        own = self.est[j0 + a0 : j0 + a1, i0 + c0 : i0 + c1]
+        sv = np.empty(ins.shape)
+        K.band_start(ins, bw, own, w_ref, sv)
+        its, res = F.mg_pcg_stepwise(sv, ~ins, self.tol, self.max_iter)
+        self.its += its
+        self.res = res
+        self.converged = self.converged and res < self.tol
+        left = sub.copy()
+        top = K.band_accept(ins, box, sv, bw, own, w_ref, self.floor, left[a0:a1, c0:c1])
+        if top > -math.inf and n and n < int(sub.sum()):
+            ej, ei = K.band_cut_edge(ins, box)
+            self.cuts.append((ej + j0 + a0, ei + i0 + c0, top))
+        return left
+
+    def min_gap(self, w: NDArray[np.float64]) -> float:
+        """Smallest W of a cut cell minus the highest W its round kept (inf if none was cut)."""
+        gaps = [float(w[ej, ei].min()) - top for ej, ei, top in self.cuts if ej.size]
+        return min(gaps) if gaps else math.inf
 
 
 HEADER = (
@@ -286,24 +436,27 @@ def side_by_side(fns: dict, repeat: int) -> dict:
 
 
 def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[dict]:
-    """Dense lots: the default, the unbanded default it replaced (the baseline), the fast
-    method, the kernels of 0343bf1 and the paper's Gauss-Seidel, side by side."""
+    """Dense lots: the default, the banded default before the compiled solve (b2acfee), the
+    unbanded default (the baseline of the first ratio), the fast method, the kernels of 0343bf1
+    and the paper's Gauss-Seidel, side by side."""
     rows = []
     print(
-        f"\n## dense lots {size} ({RESOLUTIONS[size]} m): {NEW} (banded) against {TODAY} "
-        f"(the default before banding), {FAST}, {TODAY} with the kernels of 0343bf1 and GS"
+        f"\n## dense lots {size} ({RESOLUTIONS[size]} m): {NEW} (banded, compiled) against "
+        f"{BANDED} (the default before), {TODAY} (the default before banding), {FAST}, "
+        f"{TODAY} with the kernels of 0343bf1 and GS"
     )
     print(
-        f"| bays taken | method | time [s] | {TODAY} / time | GS time / time | 0343bf1 / time "
-        "| iterations | descent success | max abs dV vs baseline | max abs dW (V > 1e-8) |"
+        f"| bays taken | method | time [s] | b2acfee / time | {TODAY} / time | GS time / time "
+        "| 0343bf1 / time | iterations | descent success | max abs dV vs baseline "
+        "| max abs dW (V > 1e-8) | bits as b2acfee |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for occ in (0.7, 0.9):
         lot = car_park(RESOLUTIONS[size], np.random.default_rng(seed), occupancy=occ)
         g, go = lot.grid, lot.goal
-        fns: dict[str, Callable[[], Field]] = {
-            m: partial(solve_field, g, go, method=m) for m in (NEW, TODAY, FAST)
-        }
+        fns: dict[str, Callable[[], Field]] = {NEW: partial(solve_field, g, go, method=NEW)}
+        fns[BANDED] = partial(solve_banded_before, g, go)
+        fns |= {m: partial(solve_field, g, go, method=m) for m in (TODAY, FAST)}
         fns[BEFORE] = partial(solve_before, g, go)
         res: dict[str, tuple[Field, float]] = side_by_side(fns, repeat)
         gs_t, gs_note = None, ""
@@ -313,34 +466,45 @@ def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[di
             gs_note = "" if gs_size == size else f" (GS on {gs_size})"
             if gs_size == size:
                 res["gauss-seidel"] = (gs, gs_t)
-        base, t_base = res[TODAY]
-        ref = base.v()
-        resolved = base.reachable & (ref > 1e-8)
-        for m, (f, t) in res.items():
-            share = float(descent_success(f)[f.reachable].mean())
-            gs_r = f"{gs_t / t:.3g}x{gs_note}" if gs_t else "not run"
-            err = float(np.abs(f.v() - ref).max())
-            dw = float(np.abs(f.potential - base.potential)[resolved].max())
-            print(
-                f"| {occ:.0%} | {m} | {t:.3f} | {t_base / t:.2f}x | {gs_r} "
-                f"| {res[BEFORE][1] / t:.2f}x | {f.iterations} | {share:.4%} | {err:.1e} "
-                f"| {dw:.1e} |"
-            )
-            rows.append(
-                {
-                    "table": "dense",
-                    "occupancy": occ,
-                    "method": m,
-                    "seconds": t,
-                    "baseline_ratio": t_base / t,
-                    "gs_seconds": gs_t,
-                    "before_ratio": res[BEFORE][1] / t,
-                    "descent_success": share,
-                    "dv_vs_baseline": err,
-                    "dw_vs_baseline": dw,
-                }
-            )
+        rows += _dense_rows(occ, res, gs_t, gs_note)
         sys.stdout.flush()
+    return rows
+
+
+def _dense_rows(occ: float, res: dict, gs_t: float | None, gs_note: str) -> list[dict]:
+    """Print and return the dense table's rows of one lot."""
+    rows = []
+    base, t_base = res[TODAY]
+    ref = base.v()
+    resolved = base.reachable & (ref > 1e-8)
+    banded, t_banded = res[BANDED]
+    for m, (f, t) in res.items():
+        share = float(descent_success(f)[f.reachable].mean())
+        gs_r = f"{gs_t / t:.3g}x{gs_note}" if gs_t else "not run"
+        err = float(np.abs(f.v() - ref).max())
+        dw = float(np.abs(f.potential - base.potential)[resolved].max())
+        same = "yes" if np.array_equal(f.potential, banded.potential) else "no"
+        print(
+            f"| {occ:.0%} | {m} | {t:.3f} | {t_banded / t:.2f}x | {t_base / t:.2f}x | {gs_r} "
+            f"| {res[BEFORE][1] / t:.2f}x | {f.iterations} | {share:.4%} | {err:.1e} "
+            f"| {dw:.1e} | {same} |"
+        )
+        rows.append(
+            {
+                "table": "dense",
+                "occupancy": occ,
+                "method": m,
+                "seconds": t,
+                "banded_before_ratio": t_banded / t,
+                "baseline_ratio": t_base / t,
+                "gs_seconds": gs_t,
+                "before_ratio": res[BEFORE][1] / t,
+                "descent_success": share,
+                "dv_vs_baseline": err,
+                "dw_vs_baseline": dw,
+                "bits_as_banded_before": same == "yes",
+            }
+        )
     return rows
 
 

@@ -375,8 +375,13 @@ def unknown_spans(fixed):  # pragma: no cover - compiled
     """Runs [start, stop) of unknown cells per row: (row_ptr (ny+1), starts, stops)."""
     ny, nx = fixed.shape
     ptr = np.zeros(ny + 1, dtype=np.int64)
-    starts = np.empty(ny * nx // 2 + ny, dtype=np.int64)
-    stops = np.empty(ny * nx // 2 + ny, dtype=np.int64)
+    n = 0  # count first: no scratch arrays of half the grid (allocating them cost more)
+    for j in range(ny):
+        for i in range(nx):
+            if not fixed[j, i] and (i == 0 or fixed[j, i - 1]):
+                n += 1
+    starts = np.empty(n, dtype=np.int64)
+    stops = np.empty(n, dtype=np.int64)
     n = 0
     for j in range(ny):
         i = 0
@@ -392,7 +397,7 @@ def unknown_spans(fixed):  # pragma: no cover - compiled
             n += 1
             i = k
         ptr[j + 1] = n
-    return ptr, starts[:n].copy(), stops[:n].copy()
+    return ptr, starts, stops
 
 
 @njit(cache=True)
@@ -671,3 +676,85 @@ def band_cut_edge(ins, sub):  # pragma: no cover - compiled
                 out_i[n] = i
                 n += 1
     return out_j[:n].copy(), out_i[:n].copy()
+
+
+@njit(cache=True)
+def _root(parent, k):  # pragma: no cover - compiled
+    while parent[k] != k:
+        parent[k] = parent[parent[k]]
+        k = parent[k]
+    return k
+
+
+@njit(cache=True)
+def label_runs(mask):  # pragma: no cover - compiled
+    """4-connected components of ``mask`` from its runs of True cells per row (union-find of
+    runs that share a column with a run of the row above): (boxes (n, 4) as (j0, j1, i0, i1),
+    ends exclusive, runs (m, 4) as (row, start, stop, component 0..n-1)). Components are
+    numbered as ``scipy.ndimage.label`` numbers them (by their first cell in row-major order),
+    so the boxes are ``find_objects``'s; the work grows with the cells read and the runs, not
+    with the cells of each component (a flood fill or ``ndimage.label`` plus ``find_objects``
+    took 2 to 3 ms per mask of the 1000 x 600 grid)."""
+    ny, nx = mask.shape
+    m = 0
+    for j in range(ny):
+        for i in range(nx):
+            if mask[j, i] and (i == 0 or not mask[j, i - 1]):
+                m += 1
+    runs = np.empty((m, 4), dtype=np.int64)
+    parent = np.arange(m)
+    m = 0
+    prev0 = prev1 = 0  # the runs of the row above: [prev0, prev1)
+    for j in range(ny):
+        row0 = m
+        i = 0
+        p = prev0
+        while i < nx:
+            if not mask[j, i]:
+                i += 1
+                continue
+            k = i
+            while k < nx and mask[j, k]:
+                k += 1
+            runs[m, 0], runs[m, 1], runs[m, 2] = j, i, k
+            while p < prev1 and runs[p, 2] <= i:  # runs above that end before this one
+                p += 1
+            q = p
+            while q < prev1 and runs[q, 1] < k:  # overlapping: the same component
+                ra, rb = _root(parent, q), _root(parent, m)
+                if ra != rb:
+                    parent[max(ra, rb)] = min(ra, rb)
+                q += 1
+            m += 1
+            i = k
+        prev0, prev1 = row0, m
+    number = -np.ones(m, dtype=np.int64)
+    n = 0
+    for r in range(m):  # a root is its component's first run: number by first run
+        t = _root(parent, r)
+        if number[t] < 0:
+            number[t] = n
+            n += 1
+        runs[r, 3] = number[t]
+    boxes = np.empty((n, 4), dtype=np.int64)
+    boxes[:, 0] = ny
+    boxes[:, 1] = -1
+    boxes[:, 2] = nx
+    boxes[:, 3] = -1
+    for r in range(m):
+        c = runs[r, 3]
+        boxes[c, 0] = min(boxes[c, 0], runs[r, 0])
+        boxes[c, 1] = max(boxes[c, 1], runs[r, 0] + 1)
+        boxes[c, 2] = min(boxes[c, 2], runs[r, 1])
+        boxes[c, 3] = max(boxes[c, 3], runs[r, 2])
+    return boxes, runs
+
+
+@njit(cache=True)
+def component_mask(runs, c, j0, i0, out):  # pragma: no cover - compiled
+    """out = the cells of component ``c`` of ``label_runs``'s runs, in a box at (j0, i0)."""
+    out[:, :] = False
+    for r in range(runs.shape[0]):
+        if runs[r, 3] == c:
+            for i in range(runs[r, 1], runs[r, 2]):
+                out[runs[r, 0] - j0, i - i0] = True

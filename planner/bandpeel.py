@@ -31,6 +31,15 @@ load 2.6 to 3): the cells solved fall from about 3.2 to 1.8 per cell, 0.18 to 0.
 unbanded solve needed no peeling and left W coarse (0.75 off on the 70 % lot at 0.25 m) the
 banded W is within 1.5e-5 of log-space Newton. Small or shallow fields (``MIN_CELLS``,
 ``DEEP``: e2's grid, the 35 % lot) are solved unbanded, bit for bit as before.
+
+Since then each region's solve is one compiled call (``planner._mgpcg``: hierarchy, V-cycles
+and CG iterations, the same values bit for bit), the regions are found from runs of cells
+(``_kernels.label_runs``, the components ``ndimage.label`` finds, in its order) and every region
+reuses the same scratch memory: 0.204 / 0.173 s against 0.234 / 0.191 s for the code before
+(70 / 90 %, load 2.8; ``bench/planner.py --dense``, column "b2acfee / time"), the same field bit
+for bit. What is left is the conjugate-gradient arithmetic itself (about 150 ms, 199
+iterations over 545 000 solved cells at about 20 ns per cell and iteration, the red-black
+sweeps at scalar speed).
 """
 
 from __future__ import annotations
@@ -43,6 +52,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from planner import _kernels as K
+from planner import _mgpcg as M
 from planner import fastsolve as F
 from planner import solvers as S
 
@@ -65,6 +75,9 @@ def factor_for(resolution: float) -> int:
     """The coarsening of the estimate for a grid of ``resolution`` [m]: ESTIMATE_CELL / it."""
     return max(2, int(round(ESTIMATE_CELL / resolution)))
 
+
+#: A refresh's estimate more than this above the old field's W somewhere [in W]: not banded.
+OVER = 8.0
 
 #: Banding only where the coarse estimate of W reaches this. Banding pays where the unbanded
 #: solve has to peel (1.3 to 2.4 x) and costs where it needs none (0.6 x: 0.29 against 0.15 to
@@ -93,7 +106,7 @@ def coarse_estimate(problem: S.Problem, factor: int, tol: float) -> NDArray[np.f
     goal = np.zeros_like(reach)
     goal[gj, gi] = True
     cp = S.Problem(np.pad(reach & ~goal, 1), np.pad(goal, 1), gi + 1, gj + 1)
-    wc = S.solve_peeled(cp, tol, 200).values[1:-1, 1:-1]
+    wc = S.solve_peeled(cp, tol, 200, pcg=F.mg_pcg_fast).values[1:-1, 1:-1]  # same bits
     known = reach & np.isfinite(wc)
     if not known.all():
         idx = ndimage.distance_transform_edt(~known, return_distances=False, return_indices=True)
@@ -151,7 +164,15 @@ def refresh_banded(
     The old field does not help the banded rounds: as their warm start it took more iterations
     (as it did for the unbanded rounds), and as the estimate of where to cut it saved only the
     coarse solve (0.19-0.20 s against 0.21 s on the dense lot after a car moved 0.1-1 m) while
-    it needs a wider margin (a car moved by 1 m shifts W beyond it by up to 4)."""
+    it needs a wider margin (a car moved by 1 m shifts W beyond it by up to 4).
+
+    It does tell when the estimate cannot be trusted: cars only ever raise W where they were
+    added, so an estimate more than ``OVER`` above the old W somewhere over-estimates the new W
+    there or the field changed too much for the cut; then the unbanded solve runs at once. (In
+    ``random:9``, policy ``replan``, a car's sweep narrowed an aisle that the coarse grid
+    closed, the estimate lay up to 17.6 above the new W, and every banded refresh failed its
+    verification after 0.12 to 0.25 s of rounds; on the dense bench lots the estimate lies at
+    most 0.8 above W.)"""
 
     def unbanded() -> S.Solution:
         return F.solve_peeled_fast(problem, tol, max_iter, w0=w_old)
@@ -161,7 +182,10 @@ def refresh_banded(
         return unbanded()
     if float(w_old[reach].max()) < DEEP:  # the coarse estimate lies below the fine W
         return unbanded()
-    return solve_banded(problem, tol, max_iter, factor=factor, fallback=unbanded)
+    w_est = coarse_estimate(problem, factor, tol)
+    if float((w_est[reach] - w_old[reach]).max()) > OVER:
+        return unbanded()
+    return solve_banded(problem, tol, max_iter, w_est=w_est, factor=factor, fallback=unbanded)
 
 
 class _Rounds:
@@ -179,6 +203,10 @@ class _Rounds:
         self.res = 0.0
         self.converged = True
         self.cuts: list[tuple[NDArray[np.int64], NDArray[np.int64], float]] = []
+        # scratch memory reused by every region (allocating it per region cost more than the
+        # arithmetic of the small ones; see planner._mgpcg.Workspace)
+        self._ws = M.Workspace()
+        self._sv = np.empty(w.size)
 
     def run(self, deep: NDArray[np.bool_], max_regions: int = MAX_REGIONS) -> None:
         """Solve every connected region of ``deep`` (a mask with a ring of False cells), then
@@ -189,25 +217,36 @@ class _Rounds:
         count = 0
         while stack:
             j0, i0, mask = stack.pop()
-            labels, _ = ndimage.label(mask)
-            for k, (sj, si) in enumerate(ndimage.find_objects(labels), start=1):
+            boxes, runs = K.label_runs(mask)  # the components of ndimage.label, in order
+            for k, (ja, jb, ia, ib) in enumerate(boxes.tolist()):
                 count += 1
                 if count > max_regions:
                     self.converged = False
                     return
-                a, b = sj.start - 1, si.start - 1
-                sub = labels[a : sj.stop + 1, b : si.stop + 1] == k
+                a, b = ja - 1, ia - 1
+                sub = np.empty((jb - ja + 2, ib - ia + 2), dtype=np.bool_)
+                K.component_mask(runs, k, a, b, sub)
                 left = self._region(sub, j0 + a, i0 + b)
                 if left is None:
                     continue
                 rows, cols = np.flatnonzero(left.any(axis=1)), np.flatnonzero(left.any(axis=0))
                 if rows.size:
                     r0, r1, c0, c1 = rows[0] - 1, rows[-1] + 2, cols[0] - 1, cols[-1] + 2
-                    stack.append((j0 + a + r0, i0 + b + c0, left[r0:r1, c0:c1]))
+                    stack.append((j0 + a + r0, i0 + b + c0, left[r0:r1, c0:c1].copy()))
 
-    def _region(self, sub: NDArray[np.bool_], j0: int, i0: int) -> NDArray[np.bool_] | None:
+    def _region(
+        self, sub: NDArray[np.bool_], j0: int, i0: int, cut: bool = True
+    ) -> NDArray[np.bool_] | None:
         """Solve one connected region ``sub`` (its box at (j0, i0), a ring of False cells round
-        it); returns what it leaves (None: no boundary value, the region stays unreached)."""
+        it); returns what it leaves (None: no boundary value, the region stays unreached).
+
+        A cut that leaves no cell to keep is dropped and the region solved whole (``cut``
+        False): where the estimate jumps (its coarse grid closes a passage the fine grid has:
+        a fine cell next to the region's highest boundary value estimated 33 deeper than that
+        value, in a refreshed field of ``random:9``) it can cut off every cell near the highest
+        boundary values; the region then kept nothing and came back unchanged, round after
+        round (50 000 rounds before ``MAX_REGIONS``). Uncut, the cell next to the highest
+        boundary value has V >= 1/4: every region keeps at least one cell."""
         h, wd = sub.shape
         sw = self.w[j0 : j0 + h, i0 : i0 + wd]
         se = self.w_est[j0 : j0 + h, i0 : i0 + wd]
@@ -216,20 +255,22 @@ class _Rounds:
             return None
         inside = np.empty_like(sub)  # the estimate, shifted to agree with the boundary, cuts
         a0, a1, c0, c1, n = K.band_inside(sub, se, w_ref + self.reach - shift, inside)
-        if n == 0:
-            inside, (a0, a1, c0, c1) = sub, (0, h, 0, wd)
+        if n == 0 or not cut:
+            inside, (a0, a1, c0, c1), n = sub, (0, h, 0, wd), 0
         ins = inside[a0:a1, c0:c1]
         box = sub[a0:a1, c0:c1]
         bw = sw[a0:a1, c0:c1]
         own = self.est[j0 + a0 : j0 + a1, i0 + c0 : i0 + c1]
-        sv = np.empty(ins.shape)
+        sv = self._sv[: ins.size].reshape(ins.shape)
         K.band_start(ins, bw, own, w_ref, sv)
-        its, res = F.mg_pcg_fast(sv, ~ins, self.tol, self.max_iter)
+        its, res = M.solve(sv, ~ins, self.tol, self.max_iter, self._ws)
         self.its += its
         self.res = res
         self.converged = self.converged and res < self.tol
         left = sub.copy()
         top = K.band_accept(ins, box, sv, bw, own, w_ref, self.floor, left[a0:a1, c0:c1])
+        if top == -math.inf and n:
+            return self._region(sub, j0, i0, cut=False)
         if top > -math.inf and n and n < int(sub.sum()):
             ej, ei = K.band_cut_edge(ins, box)
             self.cuts.append((ej + j0 + a0, ei + i0 + c0, top))

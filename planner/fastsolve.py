@@ -12,7 +12,9 @@ cell has a strictly lower 4-neighbour in W = -log V. What differs:
   help: when over 5 % of the cells are defective and all of them lie below 1e3 tol (on the dense
   1000 x 600 lots 30 % are, and the extra iterations leave most of them to the peeling anyway;
   a few defects in noise far below tol, as on the 200 x 120 lot, they do clean up);
-- an optional warm start ``w0`` (an earlier W, see ``Field.update``) seeds the V solve.
+- an optional warm start ``w0`` (an earlier W, see ``Field.update``) seeds the V solve;
+- :func:`mg_pcg_fast` is one compiled call (``planner._mgpcg``), the same values bit for bit as
+  the kernel-by-kernel :func:`mg_pcg_stepwise` it replaced.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner import _kernels as K
+from planner import _mgpcg as M
 from planner.solvers import Problem, Solution, peel
 
 
@@ -65,7 +68,16 @@ def mg_pcg_fast(
     v: NDArray[np.float64], fixed: NDArray[np.bool_], tol: float, max_iter: int
 ) -> tuple[int, float]:
     """``solvers.mg_pcg`` with the fused V-cycle (in place on v; fixed cells keep their values);
-    stops when the largest residual |mean of neighbours - v| < tol."""
+    stops when the largest residual |mean of neighbours - v| < tol. One compiled call
+    (``planner._mgpcg``), the same bit for bit as :func:`mg_pcg_stepwise`."""
+    return M.solve(v, fixed, tol, max_iter)
+
+
+def mg_pcg_stepwise(
+    v: NDArray[np.float64], fixed: NDArray[np.bool_], tol: float, max_iter: int
+) -> tuple[int, float]:
+    """:func:`mg_pcg_fast` kernel by kernel from Python (``FastMultigrid``): the reference the
+    compiled solve is tested against."""
     mg = FastMultigrid(fixed)
     r = np.empty_like(v)  # residual writes every cell
     K.residual(v, mg.b[0], fixed, r)  # b = 0: mg.b[0] is still the zero array here

@@ -279,7 +279,12 @@ def solve_multigrid(problem: Problem, tol: float, max_iter: int) -> Solution:
 
 
 def solve_peeled(
-    problem: Problem, tol: float, max_iter: int, floor: float = 1e-8, max_levels: int = 400
+    problem: Problem,
+    tol: float,
+    max_iter: int,
+    floor: float = 1e-8,
+    max_levels: int = 400,
+    pcg: Callable[..., tuple[int, float]] | None = None,
 ) -> Solution:
     """W = -log V by multigrid-CG on V, verified, then "peeling" where it is not resolved.
 
@@ -294,11 +299,14 @@ def solve_peeled(
     up to 5 % in -log V). An absolute
     tolerance cannot resolve V << tol; each round starts again at V ~ 1, so the relative
     error stays about tol / floor and nothing underflows (mazes: V < 1e-308 is fine).
+    ``pcg``: the solver of each V solve (default :func:`mg_pcg`; ``fastsolve.mg_pcg_fast``
+    gives the same values bit for bit, compiled in one call).
     """
+    pcg = mg_pcg if pcg is None else pcg
     shape = problem.unknown.shape
     v = np.zeros(shape)
     v[problem.goal] = 1.0
-    its, res = mg_pcg(v, problem.fixed, tol, max_iter)
+    its, res = pcg(v, problem.fixed, tol, max_iter)
     total_its = its
     converged = res < tol
     w = np.full(shape, np.inf)
@@ -308,7 +316,7 @@ def solve_peeled(
     for k in (1, 2):  # cheap first: a few more iterations usually resolve the deepest cells
         if not bad.any():
             break
-        its, res = mg_pcg(v, problem.fixed, tol * 1e-2**k, min(max_iter, 25))
+        its, res = pcg(v, problem.fixed, tol * 1e-2**k, min(max_iter, 25))
         total_its += its
         pos = problem.goal | (problem.unknown & (v > 0.0))
         w[:] = np.inf
@@ -321,7 +329,7 @@ def solve_peeled(
     est = w.copy()  # estimates of W below the floor: the warm start of the next round
     w[~good] = np.inf
     deep = problem.unknown & ~good
-    its, peeled_ok, peeled_res = peel(w, est, deep, tol, max_iter, floor, max_levels)
+    its, peeled_ok, peeled_res = peel(w, est, deep, tol, max_iter, floor, max_levels, pcg)
     total_its += its
     converged = converged and peeled_ok
     res = res if peeled_res is None else peeled_res
