@@ -69,6 +69,8 @@ UNPLANNED_GROW = 0.6  # [m] such a car's rectangle is grown by this on every sid
 BLOCK_LOOK = 12.0  # [m] of route ahead checked for cars that are not in the plan
 BLOCK_POSES = 200  # route poses (about 0.1 m apart in manoeuvres) that hold BLOCK_LOOK
 BLOCK_GROW = 0.3  # [m] they are grown by this for that check
+LEADER_SPEED = 0.5  # [m/s] a car on the route driving on along it this fast is a leader, not a
+# blocker: it drives away (the conflict predictor watches it if the ego closes in)
 CORRECT_NEAR = 2.0  # [m] out of marks this close to the goal: a correction out and in again
 BLOCK_CLEAR = 1.0  # [s] free of blockers before driving on
 BLOCK_WAIT = 3.0  # [s] standing behind a car that blocks the route, all still, before planning
@@ -229,15 +231,17 @@ class PaperDriver:
 
     def _follow_traffic(self, obs: Observation) -> None:
         """Policy ``replan``: the field and route again with the cars that are not parked, while
-        the tracker drives the field's route (not in a manoeuvre, not while the avoider acts)."""
+        the tracker drives (not while the avoider acts). In a manoeuvre (searched without those
+        cars) only where one of them is across its next ``BLOCK_LOOK`` metres."""
         if self.refresher is None or self.supervisor.target != "NN":
             return
         flags = self._plan.current.in_manoeuvre
-        if flags[min(self.tracker.mark_index, len(flags) - 1)] or not self.refresher.due(obs):
+        in_manoeuvre = flags[min(self.tracker.mark_index, len(flags) - 1)]
+        if not self.refresher.due(obs) or (in_manoeuvre and not self._route_blocked(obs)):
             return
         t_p = time.perf_counter()
-        remaining = float(arc_length(self._plan.current.poses[self._progress :])[-1])
-        if self.refresher.refresh(self._plan, self.base_field, obs, remaining):
+        ahead = self._plan.current.poses[self._progress :]
+        if self.refresher.refresh(self._plan, self.base_field, obs, ahead):
             self._progress = 0
         spent = time.perf_counter() - t_p
         self.timers["planner"] += spent
@@ -253,14 +257,18 @@ class PaperDriver:
 
     def _route_blocked(self, obs: Observation) -> bool:
         """Whether a car that is not parked (so not in the plan) now stands or drives across the
-        next ``BLOCK_LOOK`` metres of the route, checked with the ego's rectangle."""
+        next ``BLOCK_LOOK`` metres of the route, checked with the ego's rectangle. A car driving
+        on along the route where it crosses it (faster than ``LEADER_SPEED``) is a leader, not a
+        blocker."""
         cars = obs.others
         unplanned = ~cars.parked
         if not unplanned.any():
             return False
         # BLOCK_LOOK of route lies well within the next BLOCK_POSES poses
-        poses = self._plan.current.poses[self._progress : self._progress + BLOCK_POSES]
-        ahead = poses[: int(np.searchsorted(arc_length(poses), BLOCK_LOOK)) + 1 : 2]
+        window = slice(self._progress, self._progress + BLOCK_POSES)
+        poses, gears = self._plan.current.poses[window], self._plan.current.gear[window]
+        n = int(np.searchsorted(arc_length(poses), BLOCK_LOOK)) + 1
+        ahead, gears = poses[:n:2], gears[:n:2]
         if not len(ahead):
             return False
         p, off = self.params, self.params.rear_to_centre
@@ -276,8 +284,13 @@ class PaperDriver:
             cars.widths[idx] + 2 * BLOCK_GROW,
         )
         hit = np.zeros(len(idx), dtype=bool)
-        for body in bodies:
-            hit |= overlaps(body, others)
+        travel = np.zeros((len(idx), 2))  # the route's direction of travel where each is hit
+        for body, pose, gear in zip(bodies, ahead, gears, strict=True):
+            first = overlaps(body, others) & ~hit
+            travel[first] = gear * np.array([math.cos(pose[2]), math.sin(pose[2])])
+            hit |= first
+        leader = np.einsum("ij,ij->i", cars.velocities[idx], travel) > LEADER_SPEED
+        hit &= ~leader
         self._blockers = frozenset(cars.ids[i] for i in idx[hit])
         return bool(hit.any())
 

@@ -218,17 +218,21 @@ class Plan:
         """The route again from ``start`` on ``field`` (the field refreshed with moving cars, on
         the same raster); False (the route kept) where none is found or the new one is longer
         than ``max_length`` [m] (a detour the long way round a car that will soon be gone).
-        ``cars`` (ny, nx): the cells of those cars' bare footprints, kept clear by the band."""
-        old, band = self.router.field, self.router.band
-        self.router.field = field
+        ``cars`` (ny, nx): the cells of those cars (their footprints and sweeps, grown), which
+        the band keeps clear and the route's manoeuvres (the bay entry) are checked against."""
+        router = self.router
+        old, band, checker = router.field, router.band, router.checker
+        router.field = field
         if cars is not None:
-            self.router.band = Band(self.obstacles.with_occupied(cars), field.grid)
+            grid = self.obstacles.with_occupied(cars)
+            router.band = Band(grid, field.grid)
+            router.checker = route_checker(grid, router.car, self.goals, start, checker.margin)
         try:
-            route = self.router.plan(start)
+            route = router.plan(start)
         except PlannerError:
             route = None
         finally:
-            self.router.band = band
+            router.band, router.checker = band, checker
         if route is None or route.length > max_length:
             self.router.field = old
             return False

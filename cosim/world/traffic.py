@@ -27,7 +27,8 @@ EGO_RADIUS = 3.0  # [m] more than half the ego's diagonal: cars farther away are
 
 
 class VelocityEstimator:
-    """Velocity of every car from the change of its centre over one SUMO step."""
+    """Velocity of every car from the change of its centre over one SUMO step (from SUMO's speed
+    and heading in the step a car is first seen)."""
 
     def __init__(self, dt: float) -> None:
         self.dt = dt  # [s]
@@ -35,15 +36,18 @@ class VelocityEstimator:
         self._prev_centres = np.zeros((0, 2))
 
     def __call__(self, traffic: Traffic) -> OtherCars:
-        """The cars of ``traffic`` with velocities and the moving mask added (0 for a car not
-        seen in the step before)."""
+        """The cars of ``traffic`` with velocities and the moving mask added (SUMO's speed along
+        the heading for a car not seen in the step before)."""
         if traffic.ids == self._prev_ids:  # the usual case: the same cars as one step ago
             vel = (traffic.centres - self._prev_centres) / self.dt
         else:
             index = {vid: i for i, vid in enumerate(self._prev_ids)}
             prev = np.array([index.get(vid, -1) for vid in traffic.ids], dtype=np.intp)
             seen = prev >= 0
-            vel = np.zeros((len(traffic), 2))
+            # a car not seen before (just inserted): SUMO's speed along its heading
+            vel = traffic.speeds[:, None] * np.column_stack(
+                [np.cos(traffic.headings), np.sin(traffic.headings)]
+            )
             vel[seen] = (traffic.centres[seen] - self._prev_centres[prev[seen]]) / self.dt
         self._prev_ids, self._prev_centres = traffic.ids, traffic.centres
         moving = ~traffic.parked & (np.linalg.norm(vel, axis=1) > MOVING_SPEED)

@@ -5,6 +5,8 @@
   stands across the route). The ego makes room, lets it pass and parks.
 - A van stops in the aisle (a SUMO stop on the lane, not in a bay) 18 m beyond where the ego
   first sees it across its route: the ego plans round it and parks beyond it.
+- Policy ``replan``: a van stops in the aisle ahead of the ego; the refreshed field routes the
+  ego round it before it is close, with no avoider at all.
 """
 
 from __future__ import annotations
@@ -85,7 +87,7 @@ def test_the_ego_plans_round_a_van_stopped_in_the_aisle(tmp_path):
     raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0))
     s = raw.summary
     assert s["outcome"] == "reached_goal", s
-    assert s["min_clearance_m"] > 0.2
+    assert s["min_clearance_m"] > 0.1  # the nearest is in the bay: its route's margin is 0.2 m
     run = RunResult.from_raw(raw)
     van = run.tracks[run.tracks["id"] == "car_van"]
     stood = van[van["speed"] == 0.0]
@@ -94,3 +96,26 @@ def test_the_ego_plans_round_a_van_stopped_in_the_aisle(tmp_path):
     assert not van["parked"].any()  # a stop in the aisle is not parking
     passed = run.steps[run.steps["x"] > x_van + 3.0]
     assert len(passed) and (passed["t"].iloc[0] < stood["t"].iloc[-1])  # passed while it stood
+    # while the van drove on ahead of the ego (a leader), the ego neither waited nor avoided
+    assert (run.steps.loc[run.steps["mode"] != "NN", "t"] >= stood["t"].iloc[0]).all()
+
+
+def test_the_refreshed_field_routes_round_a_van_with_no_avoider(tmp_path):
+    path = tmp_path / "van.toml"
+    path.write_text(VAN.replace("pos = 20.0", "pos = 8.0"))  # 14 m before the goal bay
+    raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0, policy="replan"))
+    s = raw.summary
+    assert s["outcome"] == "reached_goal", s
+    assert s["switches"] == 0 and s["fc_steps"] == 0, s  # neither waiting nor avoiding
+    assert s["field_refreshes"] >= 1
+    assert s["min_clearance_m"] > 0.2
+    run = RunResult.from_raw(raw)
+    van = run.tracks[run.tracks["id"] == "car_van"]
+    stood = van[van["speed"] == 0.0]
+    x_van, y_van = float(stood["x"].iloc[0]), float(stood["y"].iloc[0])
+    assert np.ptp(stood["x"]) < 1e-6
+    # the ego drove past it while it stood, beside it: its rear axle abeam of the van's centre
+    # is more than half the van's and half the ego's width off the van's line
+    abeam = run.steps[(run.steps["x"] - x_van).abs() < 0.5]
+    assert len(abeam) and abeam["t"].iloc[0] < stood["t"].iloc[-1]
+    assert (abeam["y"] - y_van).abs().min() > 1.8

@@ -93,4 +93,5 @@ def test_replan_policy_is_deterministic_and_says_how_often_it_refreshed():
     assert a.steps == b.steps
     s = a.summary
     assert s["outcome"] == "reached_goal" and s["switches"] <= 2
+    assert s["min_clearance_m"] >= 0.5  # to the car pulling out and to the parked ones
     assert s["field_refreshes"] >= 1 and s["field_refresh_every_periods"] >= 1

@@ -13,12 +13,12 @@ from control import VehicleParams
 from cosim.config import RunConfig
 from cosim.drivers.makeway import CLEAR, candidate_poses
 from cosim.drivers.plan import car_shape
-from cosim.world.adapter import SumoAdapter, _truncate, rectangles
+from cosim.world.adapter import SumoAdapter, Traffic, _truncate, rectangles
 from cosim.world.geometry import overlaps
 from cosim.world.observation import OtherCars
 from cosim.world.pullout import PullOut
 from cosim.world.sim import EGO_BODY
-from cosim.world.traffic import RELEASE_SPEED, blocked_cars, bodies_along
+from cosim.world.traffic import RELEASE_SPEED, VelocityEstimator, blocked_cars, bodies_along
 from planner import FootprintChecker, OccupancyGrid
 from sumo_net import builtin_scenario
 from sumo_net.build import build
@@ -149,3 +149,31 @@ def test_make_way_poses_are_free_and_clear_of_the_other_cars_way():
         assert not overlaps(car.rectangle(p, grow=CLEAR), keep_out).any()
     # the cheapest is a short move: out of the way sideways, near where the ego stands
     assert np.hypot(poses[0, 0] - start[0], poses[0, 1] - start[1]) < 5.0
+
+
+def _traffic(ids: tuple[str, ...], xs: list[float], speed: float) -> Traffic:
+    n = len(ids)
+    heading = math.radians(30.0)
+    return Traffic(
+        ids=ids,
+        centres=np.column_stack([xs, np.zeros(n)]),
+        headings=np.full(n, heading),
+        speeds=np.full(n, speed),
+        lengths=np.full(n, 4.5),
+        widths=np.full(n, 1.8),
+        parked=np.zeros(n, dtype=bool),
+    )
+
+
+def test_a_car_seen_for_the_first_time_moves_at_sumos_speed_along_its_heading():
+    est = VelocityEstimator(dt=0.1)
+    first = est(_traffic(("a",), [0.0], 3.0))  # just inserted: no centre a step before
+    assert first.velocities[0] == pytest.approx(
+        3.0 * np.array([math.cos(0.5236), math.sin(0.5236)]), abs=1e-3
+    )
+    assert first.moving[0]
+    # a step later the change of centre counts (here 0.2 m in 0.1 s along x), and a new car
+    # beside it gets SUMO's speed again
+    later = est(_traffic(("a", "b"), [0.2, 9.0], 3.0))
+    assert later.velocities[0] == pytest.approx([2.0, 0.0])
+    assert np.linalg.norm(later.velocities[1]) == pytest.approx(3.0)
