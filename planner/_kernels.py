@@ -758,3 +758,136 @@ def component_mask(runs, c, j0, i0, out):  # pragma: no cover - compiled
         if runs[r, 3] == c:
             for i in range(runs[r, 1], runs[r, 2]):
                 out[runs[r, 0] - j0, i - i0] = True
+
+
+# --- fastsolve.mg_pcg_fast in one call (planner._mgpcg): here, with the kernels it calls, so that
+# numba's disk cache (keyed on this file) is never stale after a kernel changes ---
+
+#: The V-cycle's levels stop when the smaller side (without the ring) is at most this.
+MG_COARSE = 8
+#: A coarse cell is unknown when at least this many of its 4 children are.
+MG_NEED = 3
+
+
+@njit(cache=True)
+def mg_hierarchy(fixed, coarse, need, flat):  # pragma: no cover - compiled
+    """The levels of ``fastsolve.FastMultigrid(fixed)``: shapes (L, 2), offsets (L + 1) into
+    ``flat`` (the levels' fixed masks, written here) and into every flat level buffer, and each
+    level's unknown spans concatenated: row pointers (offsets pofs), starts and stops (sofs)."""
+    shapes = [(fixed.shape[0], fixed.shape[1])]
+    while min(shapes[-1][0], shapes[-1][1]) - 2 > coarse:
+        ny, nx = shapes[-1][0] - 2, shapes[-1][1] - 2
+        shapes.append(((ny + 1) // 2 + 2, (nx + 1) // 2 + 2))
+    n_lev = len(shapes)
+    shp = np.empty((n_lev, 2), dtype=np.int64)
+    offs = np.zeros(n_lev + 1, dtype=np.int64)
+    for k in range(n_lev):
+        shp[k, 0], shp[k, 1] = shapes[k]
+        offs[k + 1] = offs[k] + shapes[k][0] * shapes[k][1]
+    _mg_level(flat, shp, offs, 0)[:, :] = fixed
+    for k in range(1, n_lev):
+        coarsen_fixed(_mg_level(flat, shp, offs, k - 1), _mg_level(flat, shp, offs, k), need)
+    pofs = np.zeros(n_lev + 1, dtype=np.int64)
+    sofs = np.zeros(n_lev + 1, dtype=np.int64)
+    parts = []
+    for k in range(n_lev):
+        parts.append(unknown_spans(_mg_level(flat, shp, offs, k)))
+        pofs[k + 1] = pofs[k] + shp[k, 0] + 1
+        sofs[k + 1] = sofs[k] + parts[k][1].size
+    ptr = np.empty(pofs[n_lev], dtype=np.int64)
+    starts = np.empty(sofs[n_lev], dtype=np.int64)
+    stops = np.empty(sofs[n_lev], dtype=np.int64)
+    for k in range(n_lev):
+        ptr[pofs[k] : pofs[k + 1]] = parts[k][0]
+        starts[sofs[k] : sofs[k + 1]] = parts[k][1]
+        stops[sofs[k] : sofs[k + 1]] = parts[k][2]
+    return shp, offs, flat, ptr, pofs, starts, stops, sofs
+
+
+@njit(cache=True)
+def _mg_level(buf, shp, offs, k):  # pragma: no cover - compiled
+    return buf[offs[k] : offs[k + 1]].reshape((shp[k, 0], shp[k, 1]))
+
+
+@njit(cache=True)
+def _mg_spans(h, k):  # pragma: no cover - compiled
+    shp, offs, flat, ptr, pofs, starts, stops, sofs = h
+    return ptr[pofs[k] : pofs[k + 1]], starts[sofs[k] : sofs[k + 1]], stops[sofs[k] : sofs[k + 1]]
+
+
+@njit(cache=True)
+def mg_vcycle(h, xs, bs, rhs, out):  # pragma: no cover - compiled
+    """out = V-cycle(rhs) from zero, as ``FastMultigrid.apply`` (levels >= 1 in xs, bs): the
+    same kernels in the same order."""
+    shp, offs, flat = h[0], h[1], h[2]
+    n_lev = shp.shape[0]
+    for k in range(n_lev):
+        x = out if k == 0 else _mg_level(xs, shp, offs, k)
+        b = rhs if k == 0 else _mg_level(bs, shp, offs, k)
+        ptr, st, so = _mg_spans(h, k)
+        zero_spans(x, ptr, st, so)
+        if k == n_lev - 1:
+            m = 4 * max(shp[k, 0], shp[k, 1])
+            rb_sweeps_spans(x, b, ptr, st, so, 0, m)
+            rb_sweeps_spans(x, b, ptr, st, so, 1, m)
+            break
+        rb_sweeps_spans(x, b, ptr, st, so, 0, 2)
+        pc, sc, oc = _mg_spans(h, k + 1)
+        fx = _mg_level(flat, shp, offs, k)
+        residual_restrict_spans(x, b, fx, pc, sc, oc, _mg_level(bs, shp, offs, k + 1), 1.0)
+    for k in range(n_lev - 2, -1, -1):
+        x = out if k == 0 else _mg_level(xs, shp, offs, k)
+        b = rhs if k == 0 else _mg_level(bs, shp, offs, k)
+        ptr, st, so = _mg_spans(h, k)
+        prolong_add_spans(x, _mg_level(xs, shp, offs, k + 1), ptr, st, so)
+        rb_sweeps_spans(x, b, ptr, st, so, 1, 2)
+
+
+@njit(cache=True)
+def _mg_take(wf, k, shape):  # pragma: no cover - compiled
+    n = shape[0] * shape[1]
+    return wf[k * n : (k + 1) * n].reshape(shape)
+
+
+@njit(cache=True)
+def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wb):  # pragma: no cover - compiled
+    """``fastsolve.mg_pcg_fast`` in one call (in place on v; scratch memory wf, wb as
+    ``_mgpcg.solve`` sizes them): (iterations, largest residual)."""
+    h = mg_hierarchy(fixed, MG_COARSE, MG_NEED, wb)
+    shape = v.shape
+    n_all = h[1][-1]
+    base = 5 * v.size
+    xs = wf[base : base + n_all]
+    bs = wf[base + n_all : base + 2 * n_all]
+    xs[:] = 0.0
+    bs[:] = 0.0  # coarse right-hand sides: 0 on fixed cells, as the kernels need
+    r, e, z = _mg_take(wf, 0, shape), _mg_take(wf, 1, shape), _mg_take(wf, 2, shape)
+    q, p = _mg_take(wf, 3, shape), _mg_take(wf, 4, shape)
+    e[:, :] = 0.0  # b = 0 for the first residual
+    residual(v, e, fixed, r)
+    res = 0.0
+    for j in range(shape[0]):
+        for i in range(shape[1]):
+            res = max(res, abs(r[j, i]))
+    if res < tol:
+        return 0, res
+    z[:, :] = 0.0
+    q[:, :] = 0.0
+    ptr, st, so = _mg_spans(h, 0)
+    mg_vcycle(h, xs, bs, r, z)
+    p[:, :] = z
+    rz = dot_spans(r, z, ptr, st, so)
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007
+        alpha = rz / apply_a_dot_spans(p, ptr, st, so, q)
+        res = cg_step_spans(e, r, p, q, alpha, ptr, st, so)
+        if res < tol:
+            break
+        mg_vcycle(h, xs, bs, r, z)
+        rz_new = dot_spans(r, z, ptr, st, so)
+        cg_direction_spans(p, z, rz_new / rz, ptr, st, so)
+        rz = rz_new
+    for j in range(shape[0]):
+        for i in range(shape[1]):
+            v[j, i] += e[j, i]
+    return it, res
