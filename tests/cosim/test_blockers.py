@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -58,32 +60,15 @@ def test_the_ego_makes_room_for_a_car_that_waits_for_it(tmp_path):
     assert car["x"].min() < run.steps["x"].min() + 5.0
 
 
-VAN = """name = "van_in_the_aisle"
-timeout = 120.0
-[lot]
-rows = 2
-bays_per_row = 14
-aisle_width = 6.5
-bay_angle = 1.5707963267948966
-entrance = "west"
-exit = "west"
-[ego]
-start = "entrance"
-goal_bay = "r1b12"
-[occupancy]
-bays = ["r0b1", "r0b3", "r0b4", "r0b8", "r0b9", "r1b2", "r1b5", "r1b6", "r1b9", "r1b11", "r1b13"]
-[[traffic]]
-id = "van"
-route = ["a0e", "a0w", "out"]
-depart = 0.0
-speed = 3.0
-stop = { edge = "a0e", pos = 20.0, duration = 300.0 }
-"""
+# a van stops in the aisle 8 m along it (the example scenario); the smooth test moves its stop
+# to 20 m, 18 m beyond where the ego first sees it across its route
+VAN_FILE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "van_in_the_aisle.toml"
+VAN = VAN_FILE.read_text(encoding="utf-8")
 
 
 def test_the_ego_plans_round_a_van_stopped_in_the_aisle(tmp_path):
     path = tmp_path / "van.toml"
-    path.write_text(VAN)
+    path.write_text(VAN.replace("pos = 8.0", "pos = 20.0"))
     raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0))
     s = raw.summary
     assert s["outcome"] == "reached_goal", s
@@ -100,10 +85,8 @@ def test_the_ego_plans_round_a_van_stopped_in_the_aisle(tmp_path):
     assert (run.steps.loc[run.steps["mode"] != "NN", "t"] >= stood["t"].iloc[0]).all()
 
 
-def test_the_refreshed_field_routes_round_a_van_with_no_avoider(tmp_path):
-    path = tmp_path / "van.toml"
-    path.write_text(VAN.replace("pos = 20.0", "pos = 8.0"))  # 14 m before the goal bay
-    raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0, policy="replan"))
+def test_the_refreshed_field_routes_round_a_van_with_no_avoider():
+    raw = run_scenario(load_scenario(str(VAN_FILE)), RunConfig(seed=0, policy="replan"))
     s = raw.summary
     assert s["outcome"] == "reached_goal", s
     assert s["switches"] == 0 and s["fc_steps"] == 0, s  # neither waiting nor avoiding
