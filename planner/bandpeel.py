@@ -56,10 +56,11 @@ from planner import _mgpcg as M
 from planner import fastsolve as F
 from planner import solvers as S
 
-#: Width [in W = -log V] beyond the kept band that each round also solves.
 # regions solved one by one before giving up (the caller then solves unbanded): 41-74 on the
-# dense bench lots; a refreshed field in random:9 (policy replan) split into 50 000 and more
+# dense bench lots. The 50 000 "regions" of a refreshed field in random:9 (policy replan) were
+# one region that kept nothing and came back unchanged (see _Rounds._region); a safety net now
 MAX_REGIONS = 300
+#: Width [in W = -log V] beyond the kept band that each round also solves.
 MARGIN = 12.0
 #: Smallest verified gap [in W] between kept cells and the cut cells of their round.
 VERIFY = 11.5
