@@ -760,6 +760,230 @@ def component_mask(runs, c, j0, i0, out):  # pragma: no cover - compiled
                 out[runs[r, 0] - j0, i - i0] = True
 
 
+# --- the V-cycle in a red/black split layout: cell (j, i) lies at [(i + j) & 1, j, i >> 1] of a
+# (2, ny, (nx + 1) // 2) array, so one colour's cells of a row are contiguous and its four
+# neighbours are contiguous rows of the other colour (row j at k + p and k + p - 1, p = (c + j) & 1,
+# rows j - 1 and j + 1 at k). Each cell's update is the same operations in the same order as in
+# ``_rb_row_spans`` (the same values bit for bit), but the loops vectorise (the row updates of
+# the normal layout stride by 2 and ran at scalar speed): the smoothing sweeps take half the time.
+
+
+@njit(cache=True)
+def _split_row(x, b, ptr, starts, stops, j, c):  # pragma: no cover - compiled
+    p = (c + j) & 1
+    xo, bo = x[c, j], b[c, j]
+    x0, xm, xp = x[1 - c, j], x[1 - c, j - 1], x[1 - c, j + 1]
+    for r in range(ptr[j], ptr[j + 1]):
+        k0 = (starts[r] - p + 1) >> 1
+        k1 = (stops[r] - p + 1) >> 1
+        if k1 - k0 < 4:  # short runs: index directly (slicing costs more than it saves)
+            for k in range(k0, k1):
+                xo[k] = bo[k] + 0.25 * (((x0[k + p] + x0[k + p - 1]) + xp[k]) + xm[k])
+            continue
+        # slices indexed from 0: no negative-index wrap-around, so LLVM vectorises the loop
+        o, bb, d, u = xo[k0:k1], bo[k0:k1], xm[k0:k1], xp[k0:k1]
+        e, w = x0[k0 + p : k1 + p], x0[k0 + p - 1 : k1 + p - 1]
+        for t in range(k1 - k0):
+            o[t] = bb[t] + 0.25 * (((e[t] + w[t]) + u[t]) + d[t])
+
+
+@njit(cache=True)
+def split_sweeps(x, b, ptr, starts, stops, first, n):  # pragma: no cover - compiled
+    """``rb_sweeps_spans`` on split arrays (the same updates in the same order per colour)."""
+    ny = x.shape[1]
+    second = 1 - first
+    if n <= 4 and ny > 2:  # pipelined as _rb_sweeps_pipelined
+        for j in range(1, ny - 1 + 2 * n):
+            for s in range(n):
+                r = j - 2 * s
+                if 1 <= r <= ny - 2:
+                    _split_row(x, b, ptr, starts, stops, r, first)
+                r -= 1
+                if 1 <= r <= ny - 2:
+                    _split_row(x, b, ptr, starts, stops, r, second)
+        return
+    for _ in range(n):
+        for j in range(1, ny - 1):
+            _split_row(x, b, ptr, starts, stops, j, first)
+            if j > 1:
+                _split_row(x, b, ptr, starts, stops, j - 1, second)
+        if ny > 2:
+            _split_row(x, b, ptr, starts, stops, ny - 2, second)
+
+
+@njit(cache=True)
+def rb_sweeps_listed(x, b, ptr, starts, stops, first, n):  # pragma: no cover - compiled
+    """``rb_sweeps_spans`` for the coarsest level (a few hundred cells, hundreds of sweeps:
+    3.5 ns per cell update there, the rows and runs short): each colour's cells listed once,
+    then every sweep updates the first colour's cells, then the second's, each cell as in
+    ``_rb_row_spans`` (a colour's updates read only the other colour: the order within one
+    does not matter; the second colour trailing by a row there is the same as after)."""
+    ny, nx = x.shape
+    cells = np.empty((2, x.size), dtype=np.int64)
+    cnt = np.zeros(2, dtype=np.int64)
+    for j in range(ny):
+        for r in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[r], stops[r]):
+                c = (i + j) & 1
+                cells[c, cnt[c]] = j * nx + i
+                cnt[c] += 1
+    xf, bf = x.reshape(x.size), b.reshape(b.size)
+    for _ in range(n):
+        for c in (first, 1 - first):
+            for t in range(cnt[c]):
+                q = cells[c, t]
+                s = xf[q + 1] + xf[q - 1] + xf[q + nx] + xf[q - nx]
+                xf[q] = bf[q] + 0.25 * s
+
+
+@njit(cache=True)
+def split_zero(x, ptr, starts, stops):  # pragma: no cover - compiled
+    """``zero_spans`` on a split array."""
+    ny = x.shape[1]
+    for j in range(ny):
+        for c in range(2):
+            p = (c + j) & 1
+            xo = x[c, j]
+            for r in range(ptr[j], ptr[j + 1]):
+                xo[(starts[r] - p + 1) >> 1 : (stops[r] - p + 1) >> 1] = 0.0
+
+
+@njit(cache=True)
+def split_gather(a, x, ptr, starts, stops):  # pragma: no cover - compiled
+    """x = a on the spans (x split, a in the normal layout)."""
+    ny = a.shape[0]
+    for j in range(ny):
+        for r in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[r], stops[r]):
+                x[(i + j) & 1, j, i >> 1] = a[j, i]
+
+
+@njit(cache=True)
+def split_scatter(x, a, ptr, starts, stops):  # pragma: no cover - compiled
+    """a = x on the spans (x split, a in the normal layout)."""
+    ny = a.shape[0]
+    for j in range(ny):
+        for r in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[r], stops[r]):
+                a[j, i] = x[(i + j) & 1, j, i >> 1]
+
+
+@njit(cache=True)
+def split_residual(x, b, ptr, starts, stops, r):  # pragma: no cover - compiled
+    """r = b - A x on the unknown cells (split arrays; the arithmetic of ``residual``)."""
+    ny = x.shape[1]
+    for j in range(1, ny - 1):
+        for c in range(2):
+            p = (c + j) & 1
+            xo, bo, ro = x[c, j], b[c, j], r[c, j]
+            x0, xm, xp = x[1 - c, j], x[1 - c, j - 1], x[1 - c, j + 1]
+            for q in range(ptr[j], ptr[j + 1]):
+                k0 = (starts[q] - p + 1) >> 1
+                k1 = (stops[q] - p + 1) >> 1
+                if k1 <= k0:
+                    continue
+                o, bb, xx, d, u = ro[k0:k1], bo[k0:k1], xo[k0:k1], xm[k0:k1], xp[k0:k1]
+                e, w = x0[k0 + p : k1 + p], x0[k0 + p - 1 : k1 + p - 1]
+                for t in range(k1 - k0):
+                    o[t] = bb[t] - xx[t] + 0.25 * (((e[t] + w[t]) + u[t]) + d[t])
+
+
+@njit(cache=True)
+def split_restrict(r, fixed, ptr_c, starts_c, stops_c, out, scale):  # pragma: no cover - compiled
+    """The sums of ``residual_restrict_spans`` from the residual r of ``split_residual`` (the
+    same children added in the same order; fixed children skipped as there)."""
+    ny, nx = fixed.shape
+    nyc = out.shape[1]
+    for jc in range(nyc):
+        for k in range(ptr_c[jc], ptr_c[jc + 1]):
+            for ic in range(starts_c[k], stops_c[k]):
+                s = 0.0
+                for dj in range(2):
+                    j = 2 * jc - 1 + dj
+                    if j < 1 or j > ny - 2:
+                        continue
+                    for di in range(2):
+                        i = 2 * ic - 1 + di
+                        if i < 1 or i > nx - 2 or fixed[j, i]:
+                            continue
+                        s += r[(i + j) & 1, j, i >> 1]
+                out[(ic + jc) & 1, jc, ic >> 1] = scale * s
+
+
+@njit(cache=True)
+def split_prolong_add(x, e_c, ptr, starts, stops):  # pragma: no cover - compiled
+    """``prolong_add_spans`` on split arrays: fine cell k of colour c in row j (i = 2k + p)
+    takes coarse cell ic = (i + 1) // 2 = k + p of row jc = (j + 1) // 2, read from the coarse
+    row unpacked into the normal layout (then the loop vectorises)."""
+    ny = x.shape[1]
+    row = np.empty(2 * e_c.shape[2])
+    for j in range(1, ny - 1):
+        jc = (j + 1) // 2
+        if j & 1:  # rows 2 jc - 1 and 2 jc read coarse row jc
+            e0, e1 = e_c[0, jc], e_c[1, jc]
+            for ic in range(row.size):
+                row[ic] = e1[ic >> 1] if (ic + jc) & 1 else e0[ic >> 1]
+        for c in range(2):
+            p = (c + j) & 1
+            xo = x[c, j]
+            for r in range(ptr[j], ptr[j + 1]):
+                k0 = (starts[r] - p + 1) >> 1
+                k1 = (stops[r] - p + 1) >> 1
+                if k1 <= k0:
+                    continue
+                o, ee = xo[k0:k1], row[k0 + p : k1 + p]
+                for t in range(k1 - k0):
+                    o[t] += ee[t]
+
+
+@njit(cache=True)
+def cg_step_split(x, r, p, q, alpha, ptr, starts, stops, rs):  # pragma: no cover - compiled
+    """``cg_step_spans``, also writing r into the split array rs: returns max |r|."""
+    ny = x.shape[0]
+    m = 0.0
+    for j in range(ny):
+        xj, rj, pj, qj = x[j], r[j], p[j], q[j]
+        r0, r1 = rs[j & 1, j], rs[1 - (j & 1), j]  # the colours of even i and of odd i
+        for k in range(ptr[j], ptr[j + 1]):
+            a0, a1 = starts[k], stops[k]
+            xx, rr, pp, qq = xj[a0:a1], rj[a0:a1], pj[a0:a1], qj[a0:a1]
+            for t in range(a1 - a0):  # slices from 0: this loop vectorises
+                xx[t] += alpha * pp[t]
+                rr[t] -= alpha * qq[t]
+            for i in range(a0, a1):
+                a = rj[i]
+                if i & 1:
+                    r1[i >> 1] = a
+                else:
+                    r0[i >> 1] = a
+                a = abs(a)
+                if a > m:
+                    m = a
+    return m
+
+
+@njit(cache=True)
+def dot_split(a, zs, ptr, starts, stops):  # pragma: no cover - compiled
+    """``dot_spans(a, z)`` with z in the split array zs (the same order)."""
+    ny = a.shape[0]
+    s = 0.0
+    for j in range(ny):
+        for k in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[k], stops[k]):
+                s += a[j, i] * zs[(i + j) & 1, j, i >> 1]
+    return s
+
+
+@njit(cache=True)
+def cg_direction_split(p, zs, beta, ptr, starts, stops):  # pragma: no cover - compiled
+    """``cg_direction_spans(p, z, beta)`` with z in the split array zs."""
+    ny = p.shape[0]
+    for j in range(ny):
+        for k in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[k], stops[k]):
+                p[j, i] = zs[(i + j) & 1, j, i >> 1] + beta * p[j, i]
+
+
 # --- fastsolve.mg_pcg_fast in one call (planner._mgpcg): here, with the kernels it calls, so that
 # numba's disk cache (keyed on this file) is never stale after a kernel changes ---
 
@@ -816,31 +1040,51 @@ def _mg_spans(h, k):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def mg_vcycle(h, xs, bs, rhs, out):  # pragma: no cover - compiled
-    """out = V-cycle(rhs) from zero, as ``FastMultigrid.apply`` (levels >= 1 in xs, bs): the
-    same kernels in the same order."""
+def split_offsets(shp):  # pragma: no cover - compiled
+    """Offsets (L + 1) of the levels' split arrays (2, ny, (nx + 1) // 2) in a flat buffer."""
+    n_lev = shp.shape[0]
+    out = np.zeros(n_lev + 1, dtype=np.int64)
+    for k in range(n_lev):
+        out[k + 1] = out[k] + 2 * shp[k, 0] * ((shp[k, 1] + 1) // 2)
+    return out
+
+
+@njit(cache=True)
+def _split_level(buf, shp, sofs, k):  # pragma: no cover - compiled
+    return buf[sofs[k] : sofs[k + 1]].reshape((2, shp[k, 0], (shp[k, 1] + 1) // 2))
+
+
+@njit(cache=True)
+def mg_vcycle(h, sofs, xs, bs, ws):  # pragma: no cover - compiled
+    """Level 0 of xs = V-cycle(level 0 of bs) from zero, as ``FastMultigrid.apply``: the same
+    kernels in the same order on the same values, every level in the split layout (offsets
+    ``sofs``; the buffers xs, bs are 0 on fixed cells; ws: scratch for the residuals)."""
     shp, offs, flat = h[0], h[1], h[2]
     n_lev = shp.shape[0]
     for k in range(n_lev):
-        x = out if k == 0 else _mg_level(xs, shp, offs, k)
-        b = rhs if k == 0 else _mg_level(bs, shp, offs, k)
+        x, b = _split_level(xs, shp, sofs, k), _split_level(bs, shp, sofs, k)
         ptr, st, so = _mg_spans(h, k)
-        zero_spans(x, ptr, st, so)
-        if k == n_lev - 1:
+        split_zero(x, ptr, st, so)
+        if k == n_lev - 1:  # a few cells and many sweeps: in the normal layout (less per row)
+            xn, bn = np.zeros((shp[k, 0], shp[k, 1])), np.zeros((shp[k, 0], shp[k, 1]))
+            split_scatter(b, bn, ptr, st, so)
             m = 4 * max(shp[k, 0], shp[k, 1])
-            rb_sweeps_spans(x, b, ptr, st, so, 0, m)
-            rb_sweeps_spans(x, b, ptr, st, so, 1, m)
+            rb_sweeps_listed(xn, bn, ptr, st, so, 0, m)
+            rb_sweeps_listed(xn, bn, ptr, st, so, 1, m)
+            split_gather(xn, x, ptr, st, so)
             break
-        rb_sweeps_spans(x, b, ptr, st, so, 0, 2)
+        split_sweeps(x, b, ptr, st, so, 0, 2)
         pc, sc, oc = _mg_spans(h, k + 1)
         fx = _mg_level(flat, shp, offs, k)
-        residual_restrict_spans(x, b, fx, pc, sc, oc, _mg_level(bs, shp, offs, k + 1), 1.0)
+        split_residual(x, b, ptr, st, so, _split_level(ws, shp, sofs, k))
+        split_restrict(
+            _split_level(ws, shp, sofs, k), fx, pc, sc, oc, _split_level(bs, shp, sofs, k + 1), 1.0
+        )
     for k in range(n_lev - 2, -1, -1):
-        x = out if k == 0 else _mg_level(xs, shp, offs, k)
-        b = rhs if k == 0 else _mg_level(bs, shp, offs, k)
+        x, b = _split_level(xs, shp, sofs, k), _split_level(bs, shp, sofs, k)
         ptr, st, so = _mg_spans(h, k)
-        prolong_add_spans(x, _mg_level(xs, shp, offs, k + 1), ptr, st, so)
-        rb_sweeps_spans(x, b, ptr, st, so, 1, 2)
+        split_prolong_add(x, _split_level(xs, shp, sofs, k + 1), ptr, st, so)
+        split_sweeps(x, b, ptr, st, so, 1, 2)
 
 
 @njit(cache=True)
@@ -855,12 +1099,14 @@ def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wb):  # pragma: no cover - comp
     ``_mgpcg.solve`` sizes them): (iterations, largest residual)."""
     h = mg_hierarchy(fixed, MG_COARSE, MG_NEED, wb)
     shape = v.shape
-    n_all = h[1][-1]
+    sofs = split_offsets(h[0])
+    n_all = sofs[-1]
     base = 5 * v.size
     xs = wf[base : base + n_all]
     bs = wf[base + n_all : base + 2 * n_all]
+    res_s = wf[base + 2 * n_all : base + 3 * n_all]
     xs[:] = 0.0
-    bs[:] = 0.0  # coarse right-hand sides: 0 on fixed cells, as the kernels need
+    bs[:] = 0.0  # the levels' right-hand sides: 0 on fixed cells, as the kernels need
     r, e, z = _mg_take(wf, 0, shape), _mg_take(wf, 1, shape), _mg_take(wf, 2, shape)
     q, p = _mg_take(wf, 3, shape), _mg_take(wf, 4, shape)
     e[:, :] = 0.0  # b = 0 for the first residual
@@ -874,18 +1120,21 @@ def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wb):  # pragma: no cover - comp
     z[:, :] = 0.0
     q[:, :] = 0.0
     ptr, st, so = _mg_spans(h, 0)
-    mg_vcycle(h, xs, bs, r, z)
+    rs, zs = _split_level(bs, h[0], sofs, 0), _split_level(xs, h[0], sofs, 0)
+    split_gather(r, rs, ptr, st, so)
+    mg_vcycle(h, sofs, xs, bs, res_s)
+    split_scatter(zs, z, ptr, st, so)
     p[:, :] = z
     rz = dot_spans(r, z, ptr, st, so)
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007
         alpha = rz / apply_a_dot_spans(p, ptr, st, so, q)
-        res = cg_step_spans(e, r, p, q, alpha, ptr, st, so)
+        res = cg_step_split(e, r, p, q, alpha, ptr, st, so, rs)
         if res < tol:
             break
-        mg_vcycle(h, xs, bs, r, z)
-        rz_new = dot_spans(r, z, ptr, st, so)
-        cg_direction_spans(p, z, rz_new / rz, ptr, st, so)
+        mg_vcycle(h, sofs, xs, bs, res_s)  # z = M r: r in rs, z in zs
+        rz_new = dot_split(r, zs, ptr, st, so)
+        cg_direction_split(p, zs, rz_new / rz, ptr, st, so)
         rz = rz_new
     for j in range(shape[0]):
         for i in range(shape[1]):

@@ -9,6 +9,10 @@ levels live in flat buffers, and the scratch memory is a :class:`Workspace` that
 rounds reuse from region to region. Fusing the passes of a level (zeroing, restriction,
 prolongation, the CG updates into the smoother's row pipeline) gave the same values but no
 speed (measured 5 % slower): the passes are bound by scalar arithmetic, not memory bandwidth.
+Since then the V-cycle runs in a red/black split layout (``_kernels.split_*``: each colour's
+cells of a row contiguous, so the sweeps, residuals and prolongation vectorise; the coarsest
+level's many sweeps over per-colour cell lists), each cell's arithmetic unchanged: the same
+field bit for bit, the regions' solves of the dense lots 1.18 / 1.27 x faster (70 / 90 %).
 The compiled functions live in ``planner._kernels`` (``mg_pcg_compiled`` and its helpers):
 numba's disk cache is keyed on the file of each function, so code calling the kernels from
 another file would keep running stale machine code after a kernel changed.
@@ -62,7 +66,9 @@ def solve(
 ) -> tuple[int, float]:
     """``fastsolve.mg_pcg_fast`` in one compiled call, in place on ``v`` (C-contiguous):
     (iterations, largest residual). ``ws``: scratch memory to reuse (None: a fresh one)."""
-    n_all = sum(a * b for a, b in level_shapes(v.shape))
-    wf, wb = (ws or Workspace()).take(5 * v.size + 2 * n_all, n_all)
+    shapes = level_shapes(v.shape)
+    n_all = sum(a * b for a, b in shapes)
+    n_split = sum(2 * a * ((b + 1) // 2) for a, b in shapes)  # the split layout's levels
+    wf, wb = (ws or Workspace()).take(5 * v.size + 3 * n_split, n_all)
     its, res = K.mg_pcg_compiled(v, np.ascontiguousarray(fixed), tol, max_iter, wf, wb)
     return int(its), float(res)

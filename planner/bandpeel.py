@@ -39,7 +39,8 @@ reuses the same scratch memory: 0.204 / 0.173 s against 0.234 / 0.191 s for the 
 (70 / 90 %, load 2.8; ``bench/planner.py --dense``, column "b2acfee / time"), the same field bit
 for bit. What is left is the conjugate-gradient arithmetic itself (about 150 ms, 199
 iterations over 545 000 solved cells at about 20 ns per cell and iteration, the red-black
-sweeps at scalar speed).
+sweeps at scalar speed). The V-cycle in a red/black split layout (``planner._mgpcg``) made the
+sweeps vectorise and took that to about 143 / 111 ms (70 / 90 %), the same field bit for bit.
 """
 
 from __future__ import annotations

@@ -1,0 +1,71 @@
+"""The red/black split layout's kernels (``_kernels.split_*``, ``rb_sweeps_listed``) equal the
+normal layout's span kernels bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner import _kernels as K
+
+
+def _split(a: np.ndarray) -> np.ndarray:
+    """a in the split layout: cell (j, i) at [(i + j) & 1, j, i >> 1]."""
+    ny, nx = a.shape
+    out = np.zeros((2, ny, (nx + 1) // 2))
+    for j in range(ny):
+        for i in range(nx):
+            out[(i + j) & 1, j, i >> 1] = a[j, i]
+    return out
+
+
+def _case(shape, seed):
+    rng = np.random.default_rng(seed)
+    fixed = rng.random(shape) < 0.3
+    fixed[1, 1] = False
+    fixed[0, :] = fixed[-1, :] = fixed[:, 0] = fixed[:, -1] = True
+    x = np.where(fixed, 0.0, rng.standard_normal(shape))
+    b = np.where(fixed, 0.0, rng.standard_normal(shape))
+    return fixed, x, b
+
+
+SHAPES = [(3, 3), (3, 6), (4, 4), (7, 9), (8, 13), (40, 31), (31, 40)]
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("n", [1, 2, 5])
+def test_split_and_listed_sweeps_equal_the_span_sweeps(shape, n):
+    fixed, x0, b = _case(shape, shape[0] * 100 + shape[1] + n)
+    ptr, st, so = K.unknown_spans(fixed)
+    for first in (0, 1):
+        ref = x0.copy()
+        K.rb_sweeps_spans(ref, b, ptr, st, so, first, n)
+        xs = _split(x0)
+        K.split_sweeps(xs, _split(b), ptr, st, so, first, n)
+        np.testing.assert_array_equal(xs, _split(ref))
+        listed = x0.copy()
+        K.rb_sweeps_listed(listed, b, ptr, st, so, first, n)
+        np.testing.assert_array_equal(listed, ref)
+
+
+@pytest.mark.parametrize("shape", SHAPES[2:])
+def test_split_residual_restriction_and_prolongation_equal_the_span_kernels(shape):
+    fixed, x, b = _case(shape, shape[0] + 7 * shape[1])
+    ny, nx = shape
+    coarse = ((ny - 1) // 2 + 2, (nx - 1) // 2 + 2)
+    fixed_c = np.empty(coarse, dtype=bool)
+    K.coarsen_fixed(fixed, fixed_c, K.MG_NEED)
+    pc, sc, oc = K.unknown_spans(fixed_c)
+    ref = np.zeros(coarse)
+    K.residual_restrict_spans(x, b, fixed, pc, sc, oc, ref, 1.0)
+    ptr, st, so = K.unknown_spans(fixed)
+    r = np.zeros((2, ny, (nx + 1) // 2))
+    K.split_residual(_split(x), _split(b), ptr, st, so, r)
+    out = np.zeros((2, coarse[0], (coarse[1] + 1) // 2))
+    K.split_restrict(r, fixed, pc, sc, oc, out, 1.0)
+    np.testing.assert_array_equal(out, _split(ref))
+    xp = x.copy()
+    K.prolong_add_spans(xp, ref, ptr, st, so)
+    xs = _split(x)
+    K.split_prolong_add(xs, out, ptr, st, so)
+    np.testing.assert_array_equal(xs, _split(xp))
