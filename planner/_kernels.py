@@ -461,15 +461,21 @@ def prolong_add_spans(x, e_c, ptr, starts, stops):  # pragma: no cover - compile
 
 @njit(cache=True)
 def apply_a_dot_spans(p, ptr, starts, stops, q):  # pragma: no cover - compiled
-    """``apply_a_dot`` over spans (q must be 0 on fixed cells already); returns p . q."""
+    """``apply_a_dot`` over spans (q must be 0 on fixed cells already); returns p . q. Per run
+    q first (slices from 0: no negative-index wrap-around, so the loop vectorises), then the
+    sum in the same order."""
     ny = p.shape[0]
     s = 0.0
     for j in range(1, ny - 1):
+        pj, pm, pp, qj = p[j], p[j - 1], p[j + 1], q[j]
         for r in range(ptr[j], ptr[j + 1]):
-            for i in range(starts[r], stops[r]):
-                v = p[j, i] - 0.25 * (p[j, i + 1] + p[j, i - 1] + p[j + 1, i] + p[j - 1, i])
-                q[j, i] = v
-                s += p[j, i] * v
+            a0, a1 = starts[r], stops[r]
+            c, o, u, d = pj[a0:a1], qj[a0:a1], pp[a0:a1], pm[a0:a1]
+            e, w = pj[a0 + 1 : a1 + 1], pj[a0 - 1 : a1 - 1]
+            for t in range(a1 - a0):
+                o[t] = c[t] - 0.25 * (((e[t] + w[t]) + u[t]) + d[t])
+            for t in range(a1 - a0):
+                s += c[t] * o[t]
     return s
 
 
@@ -889,25 +895,27 @@ def split_residual(x, b, ptr, starts, stops, r):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def split_restrict(r, fixed, ptr_c, starts_c, stops_c, out, scale):  # pragma: no cover - compiled
-    """The sums of ``residual_restrict_spans`` from the residual r of ``split_residual`` (the
-    same children added in the same order; fixed children skipped as there)."""
-    ny, nx = fixed.shape
+def split_restrict(r, ptr_c, starts_c, stops_c, out, scale, row):  # pragma: no cover - compiled
+    """The sums of ``residual_restrict_spans`` from the residual r of ``split_residual``, r 0
+    on every fixed cell: a fixed child adds +0.0 where that kernel skips it, the same bits (a
+    sum begun at +0.0 is never -0.0, and s + 0.0 = s for any other s). The children of coarse
+    cell ic in rows 2 jc - 1 (odd) and 2 jc are at compact ic - 1 and ic, in that kernel's
+    order; per run the sums go into ``row`` (the loop vectorises), then into ``out``."""
     nyc = out.shape[1]
-    for jc in range(nyc):
+    for jc in range(1, nyc - 1):
+        j0, j1 = 2 * jc - 1, 2 * jc
+        a0, a1, b1, b0 = r[0, j0], r[1, j0], r[1, j1], r[0, j1]
+        o0, o1 = out[jc & 1, jc], out[1 - (jc & 1), jc]  # coarse colours of even ic, odd ic
         for k in range(ptr_c[jc], ptr_c[jc + 1]):
-            for ic in range(starts_c[k], stops_c[k]):
-                s = 0.0
-                for dj in range(2):
-                    j = 2 * jc - 1 + dj
-                    if j < 1 or j > ny - 2:
-                        continue
-                    for di in range(2):
-                        i = 2 * ic - 1 + di
-                        if i < 1 or i > nx - 2 or fixed[j, i]:
-                            continue
-                        s += r[(i + j) & 1, j, i >> 1]
-                out[(ic + jc) & 1, jc, ic >> 1] = scale * s
+            c0, c1 = starts_c[k], stops_c[k]
+            t0, t1, u1, u0 = a0[c0 - 1 : c1 - 1], a1[c0:c1], b1[c0 - 1 : c1 - 1], b0[c0:c1]
+            for t in range(c1 - c0):
+                row[t] = scale * ((((0.0 + t0[t]) + t1[t]) + u1[t]) + u0[t])
+            for ic in range(c0, c1):
+                if ic & 1:
+                    o1[ic >> 1] = row[ic - c0]
+                else:
+                    o0[ic >> 1] = row[ic - c0]
 
 
 @njit(cache=True)
@@ -1058,9 +1066,10 @@ def _split_level(buf, shp, sofs, k):  # pragma: no cover - compiled
 def mg_vcycle(h, sofs, xs, bs, ws):  # pragma: no cover - compiled
     """Level 0 of xs = V-cycle(level 0 of bs) from zero, as ``FastMultigrid.apply``: the same
     kernels in the same order on the same values, every level in the split layout (offsets
-    ``sofs``; the buffers xs, bs are 0 on fixed cells; ws: scratch for the residuals)."""
-    shp, offs, flat = h[0], h[1], h[2]
+    ``sofs``; the buffers xs, bs and ws, the residuals' scratch, are 0 on fixed cells)."""
+    shp = h[0]
     n_lev = shp.shape[0]
+    row = np.empty(shp[0, 1])
     for k in range(n_lev):
         x, b = _split_level(xs, shp, sofs, k), _split_level(bs, shp, sofs, k)
         ptr, st, so = _mg_spans(h, k)
@@ -1075,11 +1084,9 @@ def mg_vcycle(h, sofs, xs, bs, ws):  # pragma: no cover - compiled
             break
         split_sweeps(x, b, ptr, st, so, 0, 2)
         pc, sc, oc = _mg_spans(h, k + 1)
-        fx = _mg_level(flat, shp, offs, k)
         split_residual(x, b, ptr, st, so, _split_level(ws, shp, sofs, k))
-        split_restrict(
-            _split_level(ws, shp, sofs, k), fx, pc, sc, oc, _split_level(bs, shp, sofs, k + 1), 1.0
-        )
+        bc = _split_level(bs, shp, sofs, k + 1)
+        split_restrict(_split_level(ws, shp, sofs, k), pc, sc, oc, bc, 1.0, row)
     for k in range(n_lev - 2, -1, -1):
         x, b = _split_level(xs, shp, sofs, k), _split_level(bs, shp, sofs, k)
         ptr, st, so = _mg_spans(h, k)
@@ -1101,14 +1108,12 @@ def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wb):  # pragma: no cover - comp
     shape = v.shape
     sofs = split_offsets(h[0])
     n_all = sofs[-1]
-    base = 5 * v.size
+    base = 4 * v.size
     xs = wf[base : base + n_all]
     bs = wf[base + n_all : base + 2 * n_all]
     res_s = wf[base + 2 * n_all : base + 3 * n_all]
-    xs[:] = 0.0
-    bs[:] = 0.0  # the levels' right-hand sides: 0 on fixed cells, as the kernels need
-    r, e, z = _mg_take(wf, 0, shape), _mg_take(wf, 1, shape), _mg_take(wf, 2, shape)
-    q, p = _mg_take(wf, 3, shape), _mg_take(wf, 4, shape)
+    r, e = _mg_take(wf, 0, shape), _mg_take(wf, 1, shape)
+    p, q = _mg_take(wf, 2, shape), _mg_take(wf, 3, shape)
     e[:, :] = 0.0  # b = 0 for the first residual
     residual(v, e, fixed, r)
     res = 0.0
@@ -1117,15 +1122,17 @@ def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wb):  # pragma: no cover - comp
             res = max(res, abs(r[j, i]))
     if res < tol:
         return 0, res
-    z[:, :] = 0.0
-    q[:, :] = 0.0
+    xs[:] = 0.0
+    bs[:] = 0.0  # the levels' right-hand sides: 0 on fixed cells, as the kernels need
+    res_s[:] = 0.0  # the residuals too (split_restrict adds the fixed children's 0)
+    p[:, :] = 0.0  # 0 on fixed cells (apply_a_dot_spans reads them); z on the unknown ones
+    # (q is written and read on the unknown cells only: no zeroing)
     ptr, st, so = _mg_spans(h, 0)
     rs, zs = _split_level(bs, h[0], sofs, 0), _split_level(xs, h[0], sofs, 0)
     split_gather(r, rs, ptr, st, so)
-    mg_vcycle(h, sofs, xs, bs, res_s)
-    split_scatter(zs, z, ptr, st, so)
-    p[:, :] = z
-    rz = dot_spans(r, z, ptr, st, so)
+    mg_vcycle(h, sofs, xs, bs, res_s)  # z = M r: r in rs, z in zs
+    split_scatter(zs, p, ptr, st, so)  # p = z
+    rz = dot_split(r, zs, ptr, st, so)
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007
         alpha = rz / apply_a_dot_spans(p, ptr, st, so, q)

@@ -11,8 +11,10 @@ prolongation, the CG updates into the smoother's row pipeline) gave the same val
 speed (measured 5 % slower): the passes are bound by scalar arithmetic, not memory bandwidth.
 Since then the V-cycle runs in a red/black split layout (``_kernels.split_*``: each colour's
 cells of a row contiguous, so the sweeps, residuals and prolongation vectorise; the coarsest
-level's many sweeps over per-colour cell lists), each cell's arithmetic unchanged: the same
-field bit for bit, the regions' solves of the dense lots 1.18 / 1.27 x faster (70 / 90 %).
+level's many sweeps over per-colour cell lists), each cell's arithmetic unchanged, and the CG
+vectors r, z handed to it and back in that layout (no full-box z, no zeroing of q, the full-box
+zeroing skipped when the start is converged): the same field bit for bit, the dense lots'
+region solves 1.30 / 1.39 x faster (124 / 98 ms, 70 / 90 %, load 0.75).
 The compiled functions live in ``planner._kernels`` (``mg_pcg_compiled`` and its helpers):
 numba's disk cache is keyed on the file of each function, so code calling the kernels from
 another file would keep running stale machine code after a kernel changed.
@@ -69,6 +71,6 @@ def solve(
     shapes = level_shapes(v.shape)
     n_all = sum(a * b for a, b in shapes)
     n_split = sum(2 * a * ((b + 1) // 2) for a, b in shapes)  # the split layout's levels
-    wf, wb = (ws or Workspace()).take(5 * v.size + 3 * n_split, n_all)
+    wf, wb = (ws or Workspace()).take(4 * v.size + 3 * n_split, n_all)
     its, res = K.mg_pcg_compiled(v, np.ascontiguousarray(fixed), tol, max_iter, wf, wb)
     return int(its), float(res)

@@ -40,7 +40,8 @@ reuses the same scratch memory: 0.204 / 0.173 s against 0.234 / 0.191 s for the 
 for bit. What is left is the conjugate-gradient arithmetic itself (about 150 ms, 199
 iterations over 545 000 solved cells at about 20 ns per cell and iteration, the red-black
 sweeps at scalar speed). The V-cycle in a red/black split layout (``planner._mgpcg``) made the
-sweeps vectorise and took that to about 143 / 111 ms (70 / 90 %), the same field bit for bit.
+sweeps vectorise and took that to about 124 / 98 ms (70 / 90 %), the same field bit for bit:
+0.158 / 0.123 s for the whole solve (load 0.9).
 """
 
 from __future__ import annotations

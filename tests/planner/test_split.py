@@ -62,10 +62,19 @@ def test_split_residual_restriction_and_prolongation_equal_the_span_kernels(shap
     r = np.zeros((2, ny, (nx + 1) // 2))
     K.split_residual(_split(x), _split(b), ptr, st, so, r)
     out = np.zeros((2, coarse[0], (coarse[1] + 1) // 2))
-    K.split_restrict(r, fixed, pc, sc, oc, out, 1.0)
+    K.split_restrict(r, pc, sc, oc, out, 1.0, np.empty(coarse[1]))  # r: 0 on fixed cells
     np.testing.assert_array_equal(out, _split(ref))
     xp = x.copy()
     K.prolong_add_spans(xp, ref, ptr, st, so)
     xs = _split(x)
     K.split_prolong_add(xs, out, ptr, st, so)
     np.testing.assert_array_equal(xs, _split(xp))
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_apply_a_dot_over_spans_equals_the_cell_by_cell_kernel(shape):
+    fixed, p, _ = _case(shape, 3 * shape[0] + shape[1])
+    ptr, st, so = K.unknown_spans(fixed)
+    q_ref, q = np.zeros(shape), np.zeros(shape)
+    assert K.apply_a_dot_spans(p, ptr, st, so, q) == K.apply_a_dot(p, fixed, q_ref)
+    np.testing.assert_array_equal(q, q_ref)
