@@ -944,6 +944,16 @@ def split_prolong_add(x, e_c, ptr, starts, stops):  # pragma: no cover - compile
                     o[t] += ee[t]
 
 
+@njit(cache=True, fastmath={"nnan"})
+def _abs_max(a, m):  # pragma: no cover - compiled
+    """max(m, max |a|): the largest of the same values in any order is the same number, and the
+    no-NaN flag lets the loop vectorise (a NaN residual is not a case the CG handles anyway)."""
+    for t in range(a.size):
+        b = abs(a[t])
+        m = b if b > m else m
+    return m
+
+
 @njit(cache=True)
 def cg_step_split(x, r, p, q, alpha, ptr, starts, stops, rs):  # pragma: no cover - compiled
     """``cg_step_spans``, also writing r into the split array rs: returns max |r|."""
@@ -951,22 +961,22 @@ def cg_step_split(x, r, p, q, alpha, ptr, starts, stops, rs):  # pragma: no cove
     m = 0.0
     for j in range(ny):
         xj, rj, pj, qj = x[j], r[j], p[j], q[j]
-        r0, r1 = rs[j & 1, j], rs[1 - (j & 1), j]  # the colours of even i and of odd i
+        par = j & 1
         for k in range(ptr[j], ptr[j + 1]):
             a0, a1 = starts[k], stops[k]
             xx, rr, pp, qq = xj[a0:a1], rj[a0:a1], pj[a0:a1], qj[a0:a1]
             for t in range(a1 - a0):  # slices from 0: this loop vectorises
                 xx[t] += alpha * pp[t]
                 rr[t] -= alpha * qq[t]
-            for i in range(a0, a1):
-                a = rj[i]
-                if i & 1:
-                    r1[i >> 1] = a
-                else:
-                    r0[i >> 1] = a
-                a = abs(a)
-                if a > m:
-                    m = a
+            m = _abs_max(rr, m)
+            for c in range(2):  # cells of colour c: i = 2 k' + p with p = (c + j) & 1
+                p_ = (c + par) & 1
+                k0 = (a0 - p_ + 1) >> 1
+                k1 = (a1 - p_ + 1) >> 1
+                if k1 > k0:
+                    o, src = rs[c, j, k0:k1], rj[2 * k0 + p_ : 2 * k1 + p_ - 1 : 2]
+                    for t in range(k1 - k0):
+                        o[t] = src[t]
     return m
 
 
