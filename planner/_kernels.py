@@ -955,51 +955,57 @@ def _abs_max(a, m):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def cg_step_split(x, r, p, q, alpha, ptr, starts, stops, rs):  # pragma: no cover - compiled
-    """``cg_step_spans``, also writing r into the split array rs: returns max |r|."""
+def cg_step_rs(x, rs, p, q, alpha, ptr, starts, stops):  # pragma: no cover - compiled
+    """``cg_step_spans`` with r kept in the split array rs only: no full-box r (the CG's
+    vector updates are bound by memory traffic on the large regions). Returns max |r|."""
     ny = x.shape[0]
     m = 0.0
     for j in range(ny):
-        xj, rj, pj, qj = x[j], r[j], p[j], q[j]
-        par = j & 1
+        xj, pj, qj = x[j], p[j], q[j]
         for k in range(ptr[j], ptr[j + 1]):
             a0, a1 = starts[k], stops[k]
-            xx, rr, pp, qq = xj[a0:a1], rj[a0:a1], pj[a0:a1], qj[a0:a1]
+            xx, pp = xj[a0:a1], pj[a0:a1]
             for t in range(a1 - a0):  # slices from 0: this loop vectorises
                 xx[t] += alpha * pp[t]
-                rr[t] -= alpha * qq[t]
-            m = _abs_max(rr, m)
-            for c in range(2):  # cells of colour c: i = 2 k' + p with p = (c + j) & 1
-                p_ = (c + par) & 1
-                k0 = (a0 - p_ + 1) >> 1
-                k1 = (a1 - p_ + 1) >> 1
-                if k1 > k0:
-                    o, src = rs[c, j, k0:k1], rj[2 * k0 + p_ : 2 * k1 + p_ - 1 : 2]
-                    for t in range(k1 - k0):
-                        o[t] = src[t]
+            for c in range(2):  # colour c's cells of the run: i = 2 kk + par
+                par = (c + j) & 1
+                ro = rs[c, j]
+                for kk in range((a0 - par + 1) >> 1, (a1 - par + 1) >> 1):
+                    ro[kk] -= alpha * qj[2 * kk + par]
+                    a = abs(ro[kk])
+                    if a > m:
+                        m = a
     return m
 
 
 @njit(cache=True)
-def dot_split(a, zs, ptr, starts, stops):  # pragma: no cover - compiled
-    """``dot_spans(a, z)`` with z in the split array zs (the same order)."""
-    ny = a.shape[0]
+def dot_rs(rs, zs, ptr, starts, stops):  # pragma: no cover - compiled
+    """``dot_spans(r, z)`` with r and z in the split arrays rs, zs (the same order)."""
+    ny = rs.shape[1]
     s = 0.0
     for j in range(ny):
         for k in range(ptr[j], ptr[j + 1]):
             for i in range(starts[k], stops[k]):
-                s += a[j, i] * zs[(i + j) & 1, j, i >> 1]
+                c, h = (i + j) & 1, i >> 1
+                s += rs[c, j, h] * zs[c, j, h]
     return s
 
 
 @njit(cache=True)
 def cg_direction_split(p, zs, beta, ptr, starts, stops):  # pragma: no cover - compiled
-    """``cg_direction_spans(p, z, beta)`` with z in the split array zs."""
+    """``cg_direction_spans(p, z, beta)`` with z in the split array zs: per run and colour a
+    loop of stride 2 in p (constant stride: it vectorises, where indexing by colour did not)."""
     ny = p.shape[0]
     for j in range(ny):
+        pj = p[j]
         for k in range(ptr[j], ptr[j + 1]):
-            for i in range(starts[k], stops[k]):
-                p[j, i] = zs[(i + j) & 1, j, i >> 1] + beta * p[j, i]
+            a0, a1 = starts[k], stops[k]
+            for c in range(2):  # colour c's cells of the run: i = 2 kk + par
+                par = (c + j) & 1
+                k0, k1 = (a0 - par + 1) >> 1, (a1 - par + 1) >> 1
+                pv, zz = pj[2 * k0 + par :], zs[c, j, k0:k1]
+                for t in range(k1 - k0):
+                    pv[2 * t] = zz[t] + beta * pv[2 * t]
 
 
 # --- fastsolve.mg_pcg_fast in one call (planner._mgpcg): here, with the kernels it calls, so that
@@ -1142,15 +1148,15 @@ def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wb):  # pragma: no cover - comp
     split_gather(r, rs, ptr, st, so)
     mg_vcycle(h, sofs, xs, bs, res_s)  # z = M r: r in rs, z in zs
     split_scatter(zs, p, ptr, st, so)  # p = z
-    rz = dot_split(r, zs, ptr, st, so)
+    rz = dot_rs(rs, zs, ptr, st, so)
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007
         alpha = rz / apply_a_dot_spans(p, ptr, st, so, q)
-        res = cg_step_split(e, r, p, q, alpha, ptr, st, so, rs)
+        res = cg_step_rs(e, rs, p, q, alpha, ptr, st, so)  # r in rs only from here
         if res < tol:
             break
         mg_vcycle(h, sofs, xs, bs, res_s)  # z = M r: r in rs, z in zs
-        rz_new = dot_split(r, zs, ptr, st, so)
+        rz_new = dot_rs(rs, zs, ptr, st, so)
         cg_direction_split(p, zs, rz_new / rz, ptr, st, so)
         rz = rz_new
     for j in range(shape[0]):

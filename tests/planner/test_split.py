@@ -78,3 +78,22 @@ def test_apply_a_dot_over_spans_equals_the_cell_by_cell_kernel(shape):
     q_ref, q = np.zeros(shape), np.zeros(shape)
     assert K.apply_a_dot_spans(p, ptr, st, so, q) == K.apply_a_dot(p, fixed, q_ref)
     np.testing.assert_array_equal(q, q_ref)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_cg_vector_updates_with_r_and_z_split_equal_the_span_kernels(shape):
+    fixed, x0, p = _case(shape, 5 * shape[0] + shape[1])
+    rng = np.random.default_rng(shape[0] * shape[1])
+    r0, q, z = (np.where(fixed, 0.0, rng.standard_normal(shape)) for _ in range(3))
+    ptr, st, so = K.unknown_spans(fixed)
+    x, r = x0.copy(), r0.copy()
+    m_ref = K.cg_step_spans(x, r, p, q, 0.37, ptr, st, so)
+    xs, rs = x0.copy(), _split(r0)
+    assert K.cg_step_rs(xs, rs, p, q, 0.37, ptr, st, so) == m_ref
+    np.testing.assert_array_equal(xs, x)
+    np.testing.assert_array_equal(rs, _split(r))
+    assert K.dot_rs(rs, _split(z), ptr, st, so) == K.dot_spans(r, z, ptr, st, so)
+    p_ref, p_new = p.copy(), p.copy()
+    K.cg_direction_spans(p_ref, z, 0.61, ptr, st, so)
+    K.cg_direction_split(p_new, _split(z), 0.61, ptr, st, so)
+    np.testing.assert_array_equal(p_new, p_ref)
