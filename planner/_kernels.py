@@ -818,6 +818,44 @@ def split_sweeps(x, b, ptr, starts, stops, first, n):  # pragma: no cover - comp
 
 
 @njit(cache=True)
+def _split_row_from_zero(x, b, ptr, starts, stops, j, c):  # pragma: no cover - compiled
+    """``_split_row`` when every cell of colour 1 - c is +0.0: each sum of neighbours is +0.0,
+    so x = b + 0.25 * 0.0 = b + 0.0 (the same bits, -0.0 in b included)."""
+    p = (c + j) & 1
+    xo, bo = x[c, j], b[c, j]
+    for r in range(ptr[j], ptr[j + 1]):
+        k0 = (starts[r] - p + 1) >> 1
+        k1 = (stops[r] - p + 1) >> 1
+        o, bb = xo[k0:k1], bo[k0:k1]
+        for t in range(k1 - k0):
+            o[t] = bb[t] + 0.0
+
+
+@njit(cache=True)
+def split_sweeps_from_zero(x, b, ptr, starts, stops, first, n):  # pragma: no cover - compiled
+    """``split_zero`` then ``split_sweeps``, without the zeroing: the first colour's first
+    update reads only the other colour (0 after zeroing: ``_split_row_from_zero``), and no
+    update reads its own cell's old value, so the old values in x are never read."""
+    ny = x.shape[1]
+    second = 1 - first
+    if n > 4 or ny <= 2:
+        split_zero(x, ptr, starts, stops)
+        split_sweeps(x, b, ptr, starts, stops, first, n)
+        return
+    for j in range(1, ny - 1 + 2 * n):  # pipelined as split_sweeps
+        for s in range(n):
+            r = j - 2 * s
+            if 1 <= r <= ny - 2:
+                if s == 0:
+                    _split_row_from_zero(x, b, ptr, starts, stops, r, first)
+                else:
+                    _split_row(x, b, ptr, starts, stops, r, first)
+            r -= 1
+            if 1 <= r <= ny - 2:
+                _split_row(x, b, ptr, starts, stops, r, second)
+
+
+@njit(cache=True)
 def rb_sweeps_listed(x, b, ptr, starts, stops, first, n):  # pragma: no cover - compiled
     """``rb_sweeps_spans`` for the coarsest level (a few hundred cells, hundreds of sweeps:
     3.5 ns per cell update there, the rows and runs short): each colour's cells listed once,
@@ -1089,8 +1127,8 @@ def mg_vcycle(h, sofs, xs, bs, ws):  # pragma: no cover - compiled
     for k in range(n_lev):
         x, b = _split_level(xs, shp, sofs, k), _split_level(bs, shp, sofs, k)
         ptr, st, so = _mg_spans(h, k)
-        split_zero(x, ptr, st, so)
         if k == n_lev - 1:  # a few cells and many sweeps: in the normal layout (less per row)
+            split_zero(x, ptr, st, so)
             xn, bn = np.zeros((shp[k, 0], shp[k, 1])), np.zeros((shp[k, 0], shp[k, 1]))
             split_scatter(b, bn, ptr, st, so)
             m = 4 * max(shp[k, 0], shp[k, 1])
@@ -1098,7 +1136,7 @@ def mg_vcycle(h, sofs, xs, bs, ws):  # pragma: no cover - compiled
             rb_sweeps_listed(xn, bn, ptr, st, so, 1, m)
             split_gather(xn, x, ptr, st, so)
             break
-        split_sweeps(x, b, ptr, st, so, 0, 2)
+        split_sweeps_from_zero(x, b, ptr, st, so, 0, 2)  # x = 0 first, as in apply
         pc, sc, oc = _mg_spans(h, k + 1)
         split_residual(x, b, ptr, st, so, _split_level(ws, shp, sofs, k))
         bc = _split_level(bs, shp, sofs, k + 1)

@@ -97,3 +97,18 @@ def test_cg_vector_updates_with_r_and_z_split_equal_the_span_kernels(shape):
     K.cg_direction_spans(p_ref, z, 0.61, ptr, st, so)
     K.cg_direction_split(p_new, _split(z), 0.61, ptr, st, so)
     np.testing.assert_array_equal(p_new, p_ref)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("n", [1, 2, 5])
+def test_sweeps_from_zero_ignore_the_old_values_and_equal_zero_then_sweeps(shape, n):
+    fixed, x0, b = _case(shape, 11 * shape[0] + shape[1] + n)
+    b[~fixed & (np.arange(shape[1]) % 3 == 0)] = -0.0  # b + 0.0 must give +0.0 as the sweep
+    ptr, st, so = K.unknown_spans(fixed)
+    for first in (0, 1):
+        ref = _split(x0)
+        K.split_zero(ref, ptr, st, so)
+        K.split_sweeps(ref, _split(b), ptr, st, so, first, n)
+        xs = _split(x0)  # old values on the unknown cells, 0 on the fixed ones
+        K.split_sweeps_from_zero(xs, _split(b), ptr, st, so, first, n)
+        np.testing.assert_array_equal(xs.view(np.int64), ref.view(np.int64))
