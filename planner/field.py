@@ -239,12 +239,7 @@ def _smooth_in_free(
     lo = np.clip(np.arange(k) - half, 0, k)
     hi = np.clip(np.arange(k) + half + 1, 0, k)
     avg = (c[hi] - c[lo]) / (hi - lo)[:, None]
-    i = np.floor((avg[:, 0] - grid.origin[0]) / grid.resolution).astype(int)
-    j = np.floor((avg[:, 1] - grid.origin[1]) / grid.resolution).astype(int)
-    ny, nx = grid.shape
-    inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-    ok = np.zeros(k, dtype=bool)
-    ok[inside] = free[j[inside], i[inside]]
+    ok = grid.sample(free, avg)
     out = np.where(ok[:, None], avg, pts)
     out[0] = pts[0]
     out[-1] = pts[-1]

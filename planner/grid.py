@@ -68,6 +68,18 @@ class OccupancyGrid:
         x0, y0 = self.origin
         return (x0, x0 + nx * self.resolution, y0, y0 + ny * self.resolution)
 
+    def sample(self, values: NDArray, points: ArrayLike) -> NDArray:
+        """``values`` (ny, nx) on this grid's raster at the cells holding ``points`` (k, 2) [m];
+        points outside the grid give ``values``' zero (False for a mask)."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        i = np.floor((pts[:, 0] - self.origin[0]) / self.resolution).astype(np.intp)
+        j = np.floor((pts[:, 1] - self.origin[1]) / self.resolution).astype(np.intp)
+        ny, nx = self.shape
+        inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+        out = np.zeros(len(pts), dtype=values.dtype)
+        out[inside] = values[j[inside], i[inside]]
+        return out
+
     def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
         """The (i, j) cell containing world point (x, y) [m]; GridError if outside the grid."""
         i = math.floor((float(x) - self.origin[0]) / self.resolution)

@@ -61,8 +61,7 @@ class FieldRefresher:
         """Whether this controller period refreshes: every ``self.every`` periods, and at once
         when a car that is not parked comes near (a car starting to pull out)."""
         self._ticks += 1
-        cars, s = obs.others, obs.ego
-        near = ~cars.parked & (np.hypot(*(cars.centres - [s.x, s.y]).T) < REACH)
+        cars, near = obs.others, _near(obs)
         ids = frozenset(c for c, n in zip(cars.ids, near, strict=True) if n)
         new = bool(ids - self._seen)
         self._seen = ids
@@ -105,8 +104,7 @@ class FieldRefresher:
 
     def _slow(self, obs: Observation) -> bool:
         """Whether every car that is not parked near the ego stands or creeps."""
-        cars, s = obs.others, obs.ego
-        near = ~cars.parked & (np.hypot(*(cars.centres - [s.x, s.y]).T) < REACH)
+        cars, near = obs.others, _near(obs)
         speed = np.hypot(*cars.velocities[near].T) if near.any() else np.zeros(0)
         return bool(near.any() and np.all(speed < SLOW))
 
@@ -115,8 +113,7 @@ class FieldRefresher:
         the ego, grown for the field (the ego's half-width and ``CAR_MARGIN``) and for the car
         route's footprint check (``BODY_GROW``); None where there are none, or where the field's
         cells cover the ego's own rear axle (it is that close: the avoider's)."""
-        cars, s = obs.others, obs.ego
-        near = ~cars.parked & (np.hypot(*(cars.centres - [s.x, s.y]).T) < REACH)
+        cars, s, near = obs.others, obs.ego, _near(obs)
         if not near.any():
             return None
         grid = plan.grid
@@ -152,13 +149,14 @@ class FieldRefresher:
         }
 
 
+def _near(obs: Observation) -> np.ndarray:
+    """(n,) bool: the cars that are not parked and within ``REACH`` of the ego."""
+    cars, s = obs.others, obs.ego
+    return ~cars.parked & (np.hypot(*(cars.centres - [s.x, s.y]).T) < REACH)
+
+
 def _crosses(plan: Plan, cells: np.ndarray, ahead: np.ndarray) -> bool:
     """Whether the rear axle, on the poses ``ahead`` within ``REACH``, passes over ``cells``
     (the field's cells of the cars: grown by the ego's half-width and ``CAR_MARGIN``)."""
-    grid = plan.grid
     near = ahead[arc_length(ahead) < REACH] if len(ahead) > 1 else ahead
-    i = np.floor((near[:, 0] - grid.origin[0]) / grid.resolution).astype(np.intp)
-    j = np.floor((near[:, 1] - grid.origin[1]) / grid.resolution).astype(np.intp)
-    ny, nx = cells.shape
-    inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-    return bool(cells[j[inside], i[inside]].any())
+    return bool(plan.grid.sample(cells, near[:, :2]).any())

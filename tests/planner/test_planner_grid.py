@@ -58,3 +58,13 @@ def test_integer_mask_accepted_and_error_is_planner_error():
     grid = OccupancyGrid(occupied=np.eye(3, dtype=int), resolution=1.0)
     assert grid.occupied.dtype == bool and grid.occupied[0, 0]
     assert issubclass(GridError, PlannerError) and issubclass(PlannerError, ValueError)
+
+
+def test_sample_reads_the_cells_holding_points_and_zero_outside():
+    occupied = np.zeros((3, 4), dtype=bool)
+    occupied[1, 2] = True  # row 1, column 2: x in [2.0, 2.5), y in [1.5, 2.0) with origin (1, 1)
+    grid = OccupancyGrid(occupied, 0.5, (1.0, 1.0))
+    values = np.arange(12.0).reshape(3, 4)
+    pts = [(2.2, 1.7), (1.0, 1.0), (2.99, 2.49), (0.99, 1.2), (3.0, 1.2), (1.2, 2.5)]
+    assert grid.sample(occupied, pts).tolist() == [True, False, False, False, False, False]
+    assert grid.sample(values, pts).tolist() == [6.0, 0.0, 11.0, 0.0, 0.0, 0.0]
