@@ -22,6 +22,7 @@ another file would keep running stale machine code after a kernel changed.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -65,12 +66,17 @@ def solve(
     tol: float,
     max_iter: int,
     ws: Workspace | None = None,
+    n_threads: int | None = None,
 ) -> tuple[int, float]:
     """``fastsolve.mg_pcg_fast`` in one compiled call, in place on ``v`` (C-contiguous):
-    (iterations, largest residual). ``ws``: scratch memory to reuse (None: a fresh one)."""
+    (iterations, largest residual). ``ws``: scratch memory to reuse (None: a fresh one).
+    ``n_threads`` (None: numba's thread count) splits the kernels of boxes of at least
+    ``_kernels.THREAD_CELLS`` cells into that many blocks of rows; the result is the same bit
+    for bit for any count."""
     shapes = level_shapes(v.shape)
     n_all = sum(a * b for a, b in shapes)
     n_split = sum(2 * a * ((b + 1) // 2) for a, b in shapes)  # the split layout's levels
     wf, wb = (ws or Workspace()).take(4 * v.size + 3 * n_split, n_all)
-    its, res = K.mg_pcg_compiled(v, np.ascontiguousarray(fixed), tol, max_iter, wf, wb)
+    threads = numba.get_num_threads() if n_threads is None else max(1, int(n_threads))
+    its, res = K.mg_pcg_compiled(v, np.ascontiguousarray(fixed), tol, max_iter, wf, wb, threads)
     return int(its), float(res)

@@ -215,8 +215,9 @@ def _crash_record(spec: RunSpec, why: str) -> dict[str, Any]:
 
 @contextmanager
 def _child_env(threads: int) -> Iterator[None]:
-    """Thread limits inherited by spawned workers (each worker gets its share of the CPUs)."""
-    keys = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+    """Thread limits inherited by spawned workers (each worker gets its share of the CPUs; the
+    field's compiled kernels give the same bits on any number of threads)."""
+    keys = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
     old = {k: os.environ.get(k) for k in keys}
     os.environ.update({k: str(threads) for k in keys})
     try:

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from planner import _kernels as K
+from planner import _mgpcg as M
 
 
 def _split(a: np.ndarray) -> np.ndarray:
@@ -112,3 +113,75 @@ def test_sweeps_from_zero_ignore_the_old_values_and_equal_zero_then_sweeps(shape
         xs = _split(x0)  # old values on the unknown cells, 0 on the fixed ones
         K.split_sweeps_from_zero(xs, _split(b), ptr, st, so, first, n)
         np.testing.assert_array_equal(xs.view(np.int64), ref.view(np.int64))
+
+
+THREADS = [2, 3, 7]
+
+
+@pytest.mark.parametrize("shape", [(40, 31), (63, 50), (101, 37)])
+@pytest.mark.parametrize("n", [1, 2, 4])
+@pytest.mark.parametrize("n_threads", THREADS)
+def test_the_sweeps_on_threads_equal_the_serial_sweeps(shape, n, n_threads):
+    fixed, x0, b = _case(shape, 13 * shape[0] + shape[1] + n)
+    ptr, st, so = K.unknown_spans(fixed)
+    for first in (0, 1):
+        for from_zero in (False, True):
+            ref = _split(x0)
+            sweep = K.split_sweeps_from_zero if from_zero else K.split_sweeps
+            sweep(ref, _split(b), ptr, st, so, first, n)
+            xs = _split(x0)
+            K.split_sweeps_threads(xs, _split(b), ptr, st, so, first, n, from_zero, n_threads)
+            np.testing.assert_array_equal(xs.view(np.int64), ref.view(np.int64))
+
+
+@pytest.mark.parametrize("shape", [(40, 31), (63, 50)])
+@pytest.mark.parametrize("n_threads", THREADS)
+def test_the_v_cycle_and_cg_kernels_on_threads_equal_the_serial_ones(shape, n_threads):
+    fixed, x, b = _case(shape, 17 * shape[0] + shape[1])
+    ny, nx = shape
+    ptr, st, so = K.unknown_spans(fixed)
+    coarse = ((ny - 1) // 2 + 2, (nx - 1) // 2 + 2)
+    fixed_c = np.empty(coarse, dtype=bool)
+    K.coarsen_fixed(fixed, fixed_c, K.MG_NEED)
+    pc, sc, oc = K.unknown_spans(fixed_c)
+    r, r_t = np.zeros((2, ny, (nx + 1) // 2)), np.zeros((2, ny, (nx + 1) // 2))
+    K.split_residual(_split(x), _split(b), ptr, st, so, r)
+    K.split_residual_threads(_split(x), _split(b), ptr, st, so, r_t, n_threads)
+    np.testing.assert_array_equal(r_t, r)
+    out, out_t = (np.zeros((2, coarse[0], (coarse[1] + 1) // 2)) for _ in range(2))
+    K.split_restrict(r, pc, sc, oc, out, 1.0, np.empty(coarse[1]))
+    K.split_restrict_threads(r, pc, sc, oc, out_t, 1.0, n_threads)
+    np.testing.assert_array_equal(out_t, out)
+    xs, xs_t = _split(x), _split(x)
+    K.split_prolong_add(xs, out, ptr, st, so)
+    K.split_prolong_add_threads(xs_t, out, ptr, st, so, n_threads)
+    np.testing.assert_array_equal(xs_t, xs)
+    rng = np.random.default_rng(ny * nx)
+    p, q, z = (np.where(fixed, 0.0, rng.standard_normal(shape)) for _ in range(3))
+    e, e_t, rs, rs_t = x.copy(), x.copy(), _split(b), _split(b)
+    m = K.cg_step_rs(e, rs, p, q, 0.37, ptr, st, so)
+    assert K.cg_step_rs_threads(e_t, rs_t, p, q, 0.37, ptr, st, so, n_threads) == m
+    np.testing.assert_array_equal(e_t, e)
+    np.testing.assert_array_equal(rs_t, rs)
+    p_s, p_t = p.copy(), p.copy()
+    K.cg_direction_split(p_s, _split(z), 0.61, ptr, st, so)
+    K.cg_direction_split_threads(p_t, _split(z), 0.61, ptr, st, so, n_threads)
+    np.testing.assert_array_equal(p_t, p_s)
+
+
+def test_a_solve_large_enough_for_threads_gives_the_same_bits_on_any_number_of_threads():
+    rng = np.random.default_rng(5)
+    shape = (470, 460)  # above THREAD_CELLS: its finest level and CG vectors run on threads
+    assert shape[0] * shape[1] >= K.THREAD_CELLS
+    fixed = rng.random(shape) < 0.2
+    fixed[0, :] = fixed[-1, :] = fixed[:, 0] = fixed[:, -1] = True
+    v0 = np.where(fixed, 0.0, 0.5)
+    v0[200, 200], fixed[200, 200] = 1.0, True  # the goal
+    results = []
+    for n_threads in (1, 2, 3):
+        v = v0.copy()
+        its, res = M.solve(v, fixed, 1e-13, 200, n_threads=n_threads)
+        assert res < 1e-13 and its > 3
+        results.append(v)
+    for v in results[1:]:
+        np.testing.assert_array_equal(v.view(np.int64), results[0].view(np.int64))
