@@ -1307,56 +1307,84 @@ def _mg_take(wf, k, shape):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wb, n_threads=1):  # pragma: no cover - compiled
-    """``fastsolve.mg_pcg_fast`` in one call (in place on v; scratch memory wf, wb as
-    ``_mgpcg.solve`` sizes them): (iterations, largest residual)."""
+def first_residual_split(v, ptr, starts, stops, rs):  # pragma: no cover - compiled
+    """rs = -A v on the spans, split (``residual(v, 0, fixed, r)`` then ``split_gather``: the
+    same arithmetic, 0.0 - v + 0.25 * (...)); returns max |rs| (0 if there are no spans)."""
+    ny = v.shape[0]
+    m = 0.0
+    for j in range(1, ny - 1):
+        vj, vm, vp = v[j], v[j - 1], v[j + 1]
+        for k in range(ptr[j], ptr[j + 1]):
+            for i in range(starts[k], stops[k]):
+                a = 0.0 - vj[i] + 0.25 * (vj[i + 1] + vj[i - 1] + vp[i] + vm[i])
+                rs[(i + j) & 1, j, i >> 1] = a
+                m = max(m, abs(a))
+    return m
+
+
+@njit(cache=True)
+def _zero_spans_all(h, sofs, bufs, e, p, q):  # pragma: no cover - compiled
+    """Zero what a solve wrote: every level's spans of the split buffers, the finest level's
+    spans of e, p and q. Nothing else is ever written, so the workspace is all 0 again."""
+    shp = h[0]
+    for k in range(shp.shape[0]):
+        ptr, st, so = _mg_spans(h, k)
+        for buf in bufs:
+            split_zero(_split_level(buf, shp, sofs, k), ptr, st, so)
+    ptr, st, so = _mg_spans(h, 0)
+    for j in range(shp[0, 0]):
+        for r in range(ptr[j], ptr[j + 1]):
+            e[j, st[r] : so[r]] = 0.0
+            p[j, st[r] : so[r]] = 0.0
+            q[j, st[r] : so[r]] = 0.0
+
+
+@njit(cache=True)
+def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wb, n_threads=1):  # pragma: no cover
+    """``fastsolve.mg_pcg_fast`` in one call (in place on v): (iterations, largest residual).
+
+    The scratch memory wf (float, ``_mgpcg.solve`` sizes it) is all 0 on entry and is left
+    all 0: the kernels need 0 on the fixed cells next to the unknown ones (the levels' x, b
+    and residuals, the CG's p), and a solve writes only its spans, so zeroing those at the end
+    (in proportion to the unknown cells) replaces zeroing the whole box at the start (4 boxes
+    and 3 hierarchies: 18 MB for the 582 x 982 box of the dense lots' largest region)."""
     h = mg_hierarchy(fixed, MG_COARSE, MG_NEED, wb)
     shape = v.shape
     sofs = split_offsets(h[0])
     n_all = sofs[-1]
-    base = 4 * v.size
+    base = 3 * v.size
     xs = wf[base : base + n_all]
     bs = wf[base + n_all : base + 2 * n_all]
     res_s = wf[base + 2 * n_all : base + 3 * n_all]
-    r, e = _mg_take(wf, 0, shape), _mg_take(wf, 1, shape)
-    p, q = _mg_take(wf, 2, shape), _mg_take(wf, 3, shape)
-    e[:, :] = 0.0  # b = 0 for the first residual
-    residual(v, e, fixed, r)
-    res = 0.0
-    for j in range(shape[0]):
-        for i in range(shape[1]):
-            res = max(res, abs(r[j, i]))
-    if res < tol:
-        return 0, res
-    xs[:] = 0.0
-    bs[:] = 0.0  # the levels' right-hand sides: 0 on fixed cells, as the kernels need
-    res_s[:] = 0.0  # the residuals too (split_restrict adds the fixed children's 0)
-    p[:, :] = 0.0  # 0 on fixed cells (apply_a_dot_spans reads them); z on the unknown ones
-    # (q is written and read on the unknown cells only: no zeroing)
+    e, p, q = _mg_take(wf, 0, shape), _mg_take(wf, 1, shape), _mg_take(wf, 2, shape)
     ptr, st, so = _mg_spans(h, 0)
     rs, zs = _split_level(bs, h[0], sofs, 0), _split_level(xs, h[0], sofs, 0)
-    split_gather(r, rs, ptr, st, so)
-    mg_vcycle(h, sofs, xs, bs, res_s, n_threads)  # z = M r: r in rs, z in zs
-    split_scatter(zs, p, ptr, st, so)  # p = z
-    rz = dot_rs(rs, zs, ptr, st, so)
+    res = first_residual_split(v, ptr, st, so, rs)  # b = 0 for the first residual
     it = 0
-    threads = _on_threads(v, n_threads)
-    for it in range(1, max_iter + 1):  # noqa: B007
-        alpha = rz / apply_a_dot_spans(p, ptr, st, so, q)
-        if threads:  # r in rs only from here
-            res = cg_step_rs_threads(e, rs, p, q, alpha, ptr, st, so, n_threads)
-        else:
-            res = cg_step_rs(e, rs, p, q, alpha, ptr, st, so)
-        if res < tol:
-            break
+    if res >= tol:
         mg_vcycle(h, sofs, xs, bs, res_s, n_threads)  # z = M r: r in rs, z in zs
-        rz_new = dot_rs(rs, zs, ptr, st, so)
-        if threads:
-            cg_direction_split_threads(p, zs, rz_new / rz, ptr, st, so, n_threads)
-        else:
-            cg_direction_split(p, zs, rz_new / rz, ptr, st, so)
-        rz = rz_new
-    for j in range(shape[0]):
-        for i in range(shape[1]):
-            v[j, i] += e[j, i]
+        split_scatter(zs, p, ptr, st, so)  # p = z
+        rz = dot_rs(rs, zs, ptr, st, so)
+        threads = _on_threads(v, n_threads)
+        for it in range(1, max_iter + 1):  # noqa: B007
+            alpha = rz / apply_a_dot_spans(p, ptr, st, so, q)
+            if threads:  # r in rs only from here
+                res = cg_step_rs_threads(e, rs, p, q, alpha, ptr, st, so, n_threads)
+            else:
+                res = cg_step_rs(e, rs, p, q, alpha, ptr, st, so)
+            if res < tol:
+                break
+            mg_vcycle(h, sofs, xs, bs, res_s, n_threads)  # z = M r: r in rs, z in zs
+            rz_new = dot_rs(rs, zs, ptr, st, so)
+            if threads:
+                cg_direction_split_threads(p, zs, rz_new / rz, ptr, st, so, n_threads)
+            else:
+                cg_direction_split(p, zs, rz_new / rz, ptr, st, so)
+            rz = rz_new
+        for j in range(shape[0]):  # e is 0 off the spans (v + 0.0 would turn -0.0 into +0.0)
+            for k in range(ptr[j], ptr[j + 1]):
+                vj, ej = v[j, st[k] : so[k]], e[j, st[k] : so[k]]
+                for t in range(so[k] - st[k]):
+                    vj[t] += ej[t]
+    _zero_spans_all(h, sofs, (xs, bs, res_s), e, p, q)
     return it, res

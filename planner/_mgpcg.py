@@ -48,13 +48,14 @@ class Workspace:
     arithmetic of a region's solve on the dense lots."""
 
     def __init__(self) -> None:
-        self.f = np.empty(0)
+        self.f = np.zeros(0)
         self.b = np.empty(0, dtype=np.bool_)
 
     def take(self, n_float: int, n_bool: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """Flat scratch arrays of at least these sizes (grown by a quarter beyond if needed)."""
+        """Flat scratch arrays of at least these sizes (grown by a quarter beyond if needed).
+        The float one is all 0, and the compiled solve leaves it so (it zeroes what it wrote)."""
         if self.f.size < n_float:
-            self.f = np.empty(n_float + n_float // 4)
+            self.f = np.zeros(n_float + n_float // 4)
         if self.b.size < n_bool:
             self.b = np.empty(n_bool + n_bool // 4, dtype=np.bool_)
         return self.f, self.b
@@ -76,7 +77,7 @@ def solve(
     shapes = level_shapes(v.shape)
     n_all = sum(a * b for a, b in shapes)
     n_split = sum(2 * a * ((b + 1) // 2) for a, b in shapes)  # the split layout's levels
-    wf, wb = (ws or Workspace()).take(4 * v.size + 3 * n_split, n_all)
+    wf, wb = (ws or Workspace()).take(3 * v.size + 3 * n_split, n_all)
     threads = numba.get_num_threads() if n_threads is None else max(1, int(n_threads))
     its, res = K.mg_pcg_compiled(v, np.ascontiguousarray(fixed), tol, max_iter, wf, wb, threads)
     return int(its), float(res)
