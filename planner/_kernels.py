@@ -631,12 +631,34 @@ def band_inside(sub, est, limit, inside):  # pragma: no cover - compiled
 @njit(cache=True)
 def band_start(ins, w, own, w_ref, sv):  # pragma: no cover - compiled
     """Scaled Dirichlet values and warm start: sv = exp(min(w_ref - w, 0)) on finite cells
-    outside ``ins``, exp(min(w_ref - own, 0)) inside where own is finite, 0 elsewhere."""
+    outside ``ins``, exp(min(w_ref - own, 0)) inside where own is finite, 0 elsewhere; only
+    on the cells of ``ins`` and their 4 neighbours (the solve reads no other), 0 on the rest."""
+    for j in range(ins.shape[0]):
+        _band_start_row(ins, w, own, w_ref, sv, j)
+
+
+@njit(cache=True)
+def _band_start_row(ins, w, own, w_ref, sv, j):  # pragma: no cover - compiled
     ny, nx = ins.shape
-    for j in range(ny):
-        for i in range(nx):
-            g = own[j, i] if ins[j, i] else w[j, i]
-            sv[j, i] = math.exp(min(w_ref - g, 0.0)) if g < np.inf else 0.0
+    for i in range(nx):
+        g = np.inf
+        if ins[j, i]:
+            g = own[j, i]
+        elif (
+            (j > 0 and ins[j - 1, i])
+            or (j < ny - 1 and ins[j + 1, i])
+            or (i > 0 and ins[j, i - 1])
+            or (i < nx - 1 and ins[j, i + 1])
+        ):
+            g = w[j, i]
+        sv[j, i] = math.exp(min(w_ref - g, 0.0)) if g < np.inf else 0.0
+
+
+@njit(cache=True, parallel=True)
+def band_start_threads(ins, w, own, w_ref, sv):  # pragma: no cover - compiled
+    """``band_start`` on numba's threads, a row each (the same values)."""
+    for j in prange(ins.shape[0]):
+        _band_start_row(ins, w, own, w_ref, sv, j)
 
 
 @njit(cache=True)
@@ -644,21 +666,37 @@ def band_accept(ins, sub, sv, w, own, w_ref, floor, left):  # pragma: no cover -
     """Accept the cells of ``ins`` with sv >= floor into w (W = w_ref - log sv), record every
     positive value in own; left = sub without the accepted cells. Returns the highest W kept
     (-inf if none)."""
-    ny, nx = ins.shape
     top = -np.inf
-    for j in range(ny):
-        for i in range(nx):
-            keep = False
-            if ins[j, i] and sv[j, i] > 0.0:
-                x = w_ref - math.log(sv[j, i])
-                own[j, i] = x
-                if sv[j, i] >= floor:
-                    w[j, i] = x
-                    keep = True
-                    if x > top:
-                        top = x
-            left[j, i] = sub[j, i] and not keep
+    for j in range(ins.shape[0]):
+        top = max(top, _band_accept_row(ins, sub, sv, w, own, w_ref, floor, left, j))
     return top
+
+
+@njit(cache=True)
+def _band_accept_row(ins, sub, sv, w, own, w_ref, floor, left, j):  # pragma: no cover
+    top = -np.inf
+    for i in range(ins.shape[1]):
+        keep = False
+        if ins[j, i] and sv[j, i] > 0.0:
+            x = w_ref - math.log(sv[j, i])
+            own[j, i] = x
+            if sv[j, i] >= floor:
+                w[j, i] = x
+                keep = True
+                if x > top:
+                    top = x
+        left[j, i] = sub[j, i] and not keep
+    return top
+
+
+@njit(cache=True, parallel=True)
+def band_accept_threads(ins, sub, sv, w, own, w_ref, floor, left):  # pragma: no cover
+    """``band_accept`` on numba's threads, a row each: the highest W of each row, then of
+    the rows (the largest of the same numbers in any order is the same number)."""
+    tops = np.empty(ins.shape[0])
+    for j in prange(ins.shape[0]):
+        tops[j] = _band_accept_row(ins, sub, sv, w, own, w_ref, floor, left, j)
+    return tops.max() if tops.size else -np.inf
 
 
 @njit(cache=True)

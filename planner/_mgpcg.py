@@ -22,6 +22,8 @@ another file would keep running stale machine code after a kernel changed.
 
 from __future__ import annotations
 
+import threading
+
 import numba
 import numpy as np
 from numpy.typing import NDArray
@@ -41,15 +43,25 @@ def level_shapes(shape: tuple[int, int], coarse: int = COARSE) -> list[tuple[int
 
 
 class Workspace:
-    """Scratch memory that :func:`solve` reuses from call to call (one per field solve).
+    """Scratch memory that :func:`solve` reuses from call to call.
 
     Why: on this 2-core VM allocating and freeing a few boxes of a few MB per region cost
     2 to 3 ms per array (the pages are mapped and unmapped each time), about as much as the
-    arithmetic of a region's solve on the dense lots."""
+    arithmetic of a region's solve on the dense lots. Each thread keeps one for the life of
+    the process (:func:`shared_workspace`): a fresh one per field cost the dense lots' largest
+    region 41 ms against 28 ms (its 25 MB first touched inside the solve)."""
 
     def __init__(self) -> None:
         self.f = np.zeros(0)
         self.b = np.empty(0, dtype=np.bool_)
+        self.v = np.empty(0)
+
+    def values(self, n: int) -> NDArray[np.float64]:
+        """Float scratch of at least ``n`` for a caller's own values (``bandpeel``'s boxes of
+        V), apart from what :func:`solve` uses; not zeroed."""
+        if self.v.size < n:
+            self.v = np.empty(n + n // 4)
+        return self.v
 
     def take(self, n_float: int, n_bool: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Flat scratch arrays of at least these sizes (grown by a quarter beyond if needed).
@@ -61,6 +73,18 @@ class Workspace:
         return self.f, self.b
 
 
+_LOCAL = threading.local()
+
+
+def shared_workspace() -> Workspace:
+    """This thread's workspace, kept for the process's life (it grows to the largest box
+    solved: about 25 MB for a 1000 x 600 lot). Threads get their own: solves never share one."""
+    ws = getattr(_LOCAL, "ws", None)
+    if ws is None:
+        ws = _LOCAL.ws = Workspace()
+    return ws
+
+
 def solve(
     v: NDArray[np.float64],
     fixed: NDArray[np.bool_],
@@ -70,14 +94,15 @@ def solve(
     n_threads: int | None = None,
 ) -> tuple[int, float]:
     """``fastsolve.mg_pcg_fast`` in one compiled call, in place on ``v`` (C-contiguous):
-    (iterations, largest residual). ``ws``: scratch memory to reuse (None: a fresh one).
+    (iterations, largest residual). ``ws``: scratch memory to reuse (None: this thread's
+    :func:`shared_workspace`).
     ``n_threads`` (None: numba's thread count) splits the kernels of boxes of at least
     ``_kernels.THREAD_CELLS`` cells into that many blocks of rows; the result is the same bit
     for bit for any count."""
     shapes = level_shapes(v.shape)
     n_all = sum(a * b for a, b in shapes)
     n_split = sum(2 * a * ((b + 1) // 2) for a, b in shapes)  # the split layout's levels
-    wf, wb = (ws or Workspace()).take(3 * v.size + 3 * n_split, n_all)
+    wf, wb = (ws or shared_workspace()).take(3 * v.size + 3 * n_split, n_all)
     threads = numba.get_num_threads() if n_threads is None else max(1, int(n_threads))
     its, res = K.mg_pcg_compiled(v, np.ascontiguousarray(fixed), tol, max_iter, wf, wb, threads)
     return int(its), float(res)

@@ -49,6 +49,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
@@ -62,6 +63,9 @@ from planner import solvers as S
 # dense bench lots. The 50 000 "regions" of a refreshed field in random:9 (policy replan) were
 # one region that kept nothing and came back unchanged (see _Rounds._region); a safety net now
 MAX_REGIONS = 300
+#: A region's box of at least this many cells has its exp / log passes (``band_start``,
+#: ``band_accept``) on numba's threads, a row each (the same values).
+THREAD_BOX = 50_000
 #: Width [in W = -log V] beyond the kept band that each round also solves.
 MARGIN = 12.0
 #: Smallest verified gap [in W] between kept cells and the cut cells of their round.
@@ -208,8 +212,8 @@ class _Rounds:
         self.cuts: list[tuple[NDArray[np.int64], NDArray[np.int64], float]] = []
         # scratch memory reused by every region (allocating it per region cost more than the
         # arithmetic of the small ones; see planner._mgpcg.Workspace)
-        self._ws = M.Workspace()
-        self._sv = np.empty(w.size)
+        self._ws = M.shared_workspace()
+        self._sv = self._ws.values(w.size)
 
     def run(self, deep: NDArray[np.bool_], max_regions: int = MAX_REGIONS) -> None:
         """Solve every connected region of ``deep`` (a mask with a ring of False cells), then
@@ -265,13 +269,15 @@ class _Rounds:
         bw = sw[a0:a1, c0:c1]
         own = self.est[j0 + a0 : j0 + a1, i0 + c0 : i0 + c1]
         sv = self._sv[: ins.size].reshape(ins.shape)
-        K.band_start(ins, bw, own, w_ref, sv)
+        threads = ins.size >= THREAD_BOX and numba.get_num_threads() > 1
+        (K.band_start_threads if threads else K.band_start)(ins, bw, own, w_ref, sv)
         its, res = M.solve(sv, ~ins, self.tol, self.max_iter, self._ws)
         self.its += its
         self.res = res
         self.converged = self.converged and res < self.tol
         left = sub.copy()
-        top = K.band_accept(ins, box, sv, bw, own, w_ref, self.floor, left[a0:a1, c0:c1])
+        accept = K.band_accept_threads if threads else K.band_accept
+        top = accept(ins, box, sv, bw, own, w_ref, self.floor, left[a0:a1, c0:c1])
         if top == -math.inf and n:
             return self._region(sub, j0, i0, cut=False)
         if top > -math.inf and n and n < int(sub.sum()):
