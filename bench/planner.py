@@ -9,7 +9,8 @@ direct solve. Slow methods are skipped where their predicted time exceeds --limi
 Tables of the field-follows-traffic issue (any of these flags runs only the tables named):
 
 - ``--dense``: dense lots (70 % and 90 % of bays taken, ``--dense-size``, default 1000x600): the
-  default (banded peeling, one compiled call per region) against the banded default before it
+  default (banded peeling, one compiled call per region), the same on one thread, against the
+  banded default before it
   (b2acfee, verbatim below; ratio "b2acfee / time"), the default before banding
   (``multigrid-log-peeled``, the baseline of dV and dW), the fast method, the kernels of 0343bf1
   and the paper's Gauss-Seidel, side by side.
@@ -32,6 +33,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
@@ -51,6 +53,7 @@ FAST = "multigrid-log-fast"  # the unbanded peeling with fused kernels
 TODAY = "multigrid-log-peeled"  # the default before banding: the baseline of the ratios
 BEFORE = "multigrid-log @0343bf1"  # TODAY with the kernels as before issue 11 (same values)
 BANDED = "multigrid-log @b2acfee"  # the banded default before the compiled solve (same values)
+SERIAL = "multigrid-log, 1 thread"  # the default with numba's threads set to 1 (same values)
 
 
 # --- solvers.Multigrid and solvers.mg_pcg verbatim as of commit 0343bf1 (the baseline) ---
@@ -435,11 +438,39 @@ def side_by_side(fns: dict, repeat: int) -> dict:
     return {k: (out[k], best[k]) for k in fns}
 
 
+def one_thread(fn: Callable[[], Field]) -> Field:
+    """``fn()`` with numba's threads set to 1 (the compiled kernels give the same bits)."""
+    n = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        return fn()
+    finally:
+        numba.set_num_threads(n)
+
+
+def copy_bandwidth() -> float:
+    """Best of 5 rounds of copying 32 MB 10 times [GB/s]: how busy this shared machine's memory
+    is (dense-lot times follow it: 18-20 GB/s on a quiet VM, 6-12 under neighbours' load)."""
+    a = np.random.default_rng(0).random(4_000_000)
+    b = np.empty_like(a)
+    best = 0.0
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(10):
+            np.copyto(b, a)
+        best = max(best, 2 * a.nbytes * 10 / (time.perf_counter() - t0) / 1e9)
+    return best
+
+
 def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[dict]:
     """Dense lots: the default, the banded default before the compiled solve (b2acfee), the
     unbanded default (the baseline of the first ratio), the fast method, the kernels of 0343bf1
     and the paper's Gauss-Seidel, side by side."""
     rows = []
+    print(
+        f"\nmemory copy bandwidth before the table: {copy_bandwidth():.1f} GB/s; "
+        f"numba threads: {numba.get_num_threads()}"
+    )
     print(
         f"\n## dense lots {size} ({RESOLUTIONS[size]} m): {NEW} (banded, compiled) against "
         f"{BANDED} (the default before), {TODAY} (the default before banding), {FAST}, "
@@ -455,6 +486,7 @@ def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[di
         lot = car_park(RESOLUTIONS[size], np.random.default_rng(seed), occupancy=occ)
         g, go = lot.grid, lot.goal
         fns: dict[str, Callable[[], Field]] = {NEW: partial(solve_field, g, go, method=NEW)}
+        fns[SERIAL] = partial(one_thread, partial(solve_field, g, go, method=NEW))
         fns[BANDED] = partial(solve_banded_before, g, go)
         fns |= {m: partial(solve_field, g, go, method=m) for m in (TODAY, FAST)}
         fns[BEFORE] = partial(solve_before, g, go)
