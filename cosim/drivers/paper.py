@@ -49,12 +49,13 @@ from control.pursuit import MarkTracker
 from cosim.config import RunConfig
 from cosim.drivers.base import Action, DriverRecord
 from cosim.drivers.makeway import MakingWay
-from cosim.drivers.plan import Plan, make_plan
+from cosim.drivers.plan import Plan, car_shape, make_plan
 from cosim.drivers.refresh import FieldRefresher
 from cosim.world.adapter import rectangles
 from cosim.world.geometry import overlaps, path_progress, polygon_distances
 from cosim.world.observation import Context, Observation
 from cosim.world.sim import wrap
+from planner import FootprintChecker
 from planner.marks import arc_length
 
 MARK_AT_CAR = 1.5  # [m] a mark this close counts as in reach whatever its bearing
@@ -77,6 +78,13 @@ BLOCK_WAIT = 3.0  # [s] standing behind a car that blocks the route, all still, 
 # round it
 BLOCKER_MOVING = 0.3  # [m/s] a blocker creeping slower than this counts as standing
 SPEED_GAIN = 1.5  # [1/s] speed above the manoeuvre speed -> braking
+# A forward manoeuvre's speed cap follows the clearance [m] of the car's rectangle to the parked
+# cars and the lot's edges over the next MANOEUVRE_LOOK of marks: RunConfig.manoeuvre_speed at
+# MANOEUVRE_TIGHT or less, rising linearly to MANOEUVRE_OPEN_SPEED at MANOEUVRE_OPEN or more
+MANOEUVRE_TIGHT = 0.4  # [m]
+MANOEUVRE_OPEN = 1.0  # [m]
+MANOEUVRE_OPEN_SPEED = 2.0  # [m/s]
+MANOEUVRE_LOOK = 4.0  # [m] (braking from 2 m/s to 1 m/s at SPEED_GAIN takes about 1.5 m)
 MAX_MAKE_WAYS = 4  # manoeuvres making room for cars that wait for the ego, per run
 REJOIN_REASONS = ("marks_lost", "off_path")  # the avoider holds on only for these: join again
 REJOIN_PERIOD = 1.0  # [s] between two such joins
@@ -141,6 +149,9 @@ class PaperDriver:
         self._planned_around: frozenset[str] = frozenset()  # standing cars the route avoids
         self._rejoined = -math.inf  # [s] when the route was last joined again after avoiding
         self.give_up: str | None = self.plan.failure
+        self._clear_checker: FootprintChecker | None = None  # see _mark_clearance
+        self._clear_for: object = None
+        self._clear = self._clear_s = np.zeros(0)
 
     @property
     def path(self) -> np.ndarray:
@@ -216,8 +227,8 @@ class PaperDriver:
         cmd, decision = self.supervisor.step(situation, nn_cmd, fc_cmd, cfg.control_period)
         flags = plan.current.in_manoeuvre
         if decision.mode == "NN" and gear > 0 and flags[min(mark_index, len(flags) - 1)]:
-            # a searched manoeuvre passes close to parked cars: drive it slowly
-            limit = SPEED_GAIN * (cfg.manoeuvre_speed - s.v)  # [m/s^2]
+            # a searched manoeuvre may pass close to parked cars: slowly where it does
+            limit = SPEED_GAIN * (self._manoeuvre_cap(mark_index) - s.v)  # [m/s^2]
             cmd = Command(cmd.steer, min(cmd.accel, limit))
         handback = was == "FC" and self.supervisor.target == "NN"
         # the avoider is done but the route is out of its reach: join it again from here
@@ -228,6 +239,35 @@ class PaperDriver:
             self._replan(s.x, s.y, s.psi)
         record = _record(decision, mark_index, cte, conflict, nn_cmd, fc_cmd, fired)
         return Action(cmd, record, gear=gear)
+
+    def _manoeuvre_cap(self, mark_index: int) -> float:
+        """The forward speed cap [m/s] at mark ``mark_index`` of a searched manoeuvre, from the
+        smallest clearance of the car's rectangle at the marks from the one before it to
+        ``MANOEUVRE_LOOK`` ahead (to the parked cars and the lot's edges, as planned)."""
+        clear, s_marks = self._mark_clearance()
+        k = min(mark_index, len(s_marks) - 1)
+        k1 = int(np.searchsorted(s_marks, s_marks[k] + MANOEUVRE_LOOK, side="right"))
+        c = float(clear[max(k - 1, 0) : max(k1, k + 1)].min())
+        slow = self.config.manoeuvre_speed
+        fast = max(MANOEUVRE_OPEN_SPEED, slow)
+        share = min(max((c - MANOEUVRE_TIGHT) / (MANOEUVRE_OPEN - MANOEUVRE_TIGHT), 0.0), 1.0)
+        return slow + share * (fast - slow)
+
+    def _mark_clearance(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per mark of the current route: the clearance [m] of the car's rectangle to the
+        plan's true obstacles, and the arc length [m] along the marks (kept until the route
+        changes)."""
+        plan = self._plan
+        route = plan.current
+        if self._clear_for is not route:
+            checker = self._clear_checker
+            if checker is None or checker.grid is not plan.obstacles:
+                checker = FootprintChecker(plan.obstacles, car_shape(self.config), 0.0)
+                self._clear_checker = checker
+            self._clear = checker.clearance(route.marks[:, :3])
+            self._clear_s = arc_length(route.marks)
+            self._clear_for = route
+        return self._clear, self._clear_s
 
     def _follow_traffic(self, obs: Observation) -> None:
         """Policy ``replan``: the field and route again with the cars that are not parked, while
