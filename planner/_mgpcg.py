@@ -15,6 +15,12 @@ level's many sweeps over per-colour cell lists), each cell's arithmetic unchange
 vectors r, z handed to it and back in that layout (no full-box z, no zeroing of q, the full-box
 zeroing skipped when the start is converged): the same field bit for bit, the dense lots'
 region solves 1.30 / 1.39 x faster (124 / 98 ms, 70 / 90 %, load 0.75).
+Since then (the same field bit for bit again): the largest boxes (``_kernels.THREAD_CELLS``)
+run their finest level and CG vector updates on numba's threads in blocks of rows, with the
+same bits for any number of threads (the dot products stay serial); the scratch memory is all
+0 between solves (a solve zeroes only the spans it wrote, instead of zeroing whole boxes); the
+first residual goes straight into the split r; and each thread keeps one workspace for the
+process's life (:func:`shared_workspace`).
 The compiled functions live in ``planner._kernels`` (``mg_pcg_compiled`` and its helpers):
 numba's disk cache is keyed on the file of each function, so code calling the kernels from
 another file would keep running stale machine code after a kernel changed.

@@ -41,7 +41,11 @@ for bit. What is left is the conjugate-gradient arithmetic itself (about 150 ms,
 iterations over 545 000 solved cells at about 20 ns per cell and iteration, the red-black
 sweeps at scalar speed). The V-cycle in a red/black split layout (``planner._mgpcg``) made the
 sweeps vectorise and took that to about 124 / 98 ms (70 / 90 %), the same field bit for bit:
-0.158 / 0.123 s for the whole solve (load 0.9).
+0.158 / 0.123 s for the whole solve (load 0.9). Then the largest regions' finest level and
+CG updates on threads, no whole-box zeroing, one workspace per thread for the process's life,
+and the band's exp / log on threads (``THREAD_BOX``), again the same field bit for bit: on
+this shared VM the dense lots' times follow its memory bandwidth more than the code (see
+``bench/planner.py --dense``, which prints it).
 """
 
 from __future__ import annotations

@@ -85,6 +85,9 @@ MANOEUVRE_TIGHT = 0.4  # [m]
 MANOEUVRE_OPEN = 1.0  # [m]
 MANOEUVRE_OPEN_SPEED = 2.0  # [m/s]
 MANOEUVRE_LOOK = 4.0  # [m] (braking from 2 m/s to 1 m/s at SPEED_GAIN takes about 1.5 m)
+MANOEUVRE_TRAFFIC = 15.0  # [m] a car that is not parked this close (centres): manoeuvre_speed
+# (the clearance is planned to parked cars only; a faster ego closed in on a van slowing down
+# ahead of it until the conflict predictor stopped it)
 MAX_MAKE_WAYS = 4  # manoeuvres making room for cars that wait for the ego, per run
 REJOIN_REASONS = ("marks_lost", "off_path")  # the avoider holds on only for these: join again
 REJOIN_PERIOD = 1.0  # [s] between two such joins
@@ -228,7 +231,7 @@ class PaperDriver:
         flags = plan.current.in_manoeuvre
         if decision.mode == "NN" and gear > 0 and flags[min(mark_index, len(flags) - 1)]:
             # a searched manoeuvre may pass close to parked cars: slowly where it does
-            limit = SPEED_GAIN * (self._manoeuvre_cap(mark_index) - s.v)  # [m/s^2]
+            limit = SPEED_GAIN * (self._manoeuvre_cap(obs, mark_index) - s.v)  # [m/s^2]
             cmd = Command(cmd.steer, min(cmd.accel, limit))
         handback = was == "FC" and self.supervisor.target == "NN"
         # the avoider is done but the route is out of its reach: join it again from here
@@ -240,10 +243,15 @@ class PaperDriver:
         record = _record(decision, mark_index, cte, conflict, nn_cmd, fc_cmd, fired)
         return Action(cmd, record, gear=gear)
 
-    def _manoeuvre_cap(self, mark_index: int) -> float:
+    def _manoeuvre_cap(self, obs: Observation, mark_index: int) -> float:
         """The forward speed cap [m/s] at mark ``mark_index`` of a searched manoeuvre, from the
         smallest clearance of the car's rectangle at the marks from the one before it to
-        ``MANOEUVRE_LOOK`` ahead (to the parked cars and the lot's edges, as planned)."""
+        ``MANOEUVRE_LOOK`` ahead (to the parked cars and the lot's edges, as planned); the
+        slowest with a car that is not parked within ``MANOEUVRE_TRAFFIC``."""
+        cars, s = obs.others, obs.ego
+        unplanned = cars.centres[~cars.parked]
+        if (np.hypot(*(unplanned - [s.x, s.y]).T) < MANOEUVRE_TRAFFIC).any():
+            return self.config.manoeuvre_speed
         clear, s_marks = self._mark_clearance()
         k = min(mark_index, len(s_marks) - 1)
         k1 = int(np.searchsorted(s_marks, s_marks[k] + MANOEUVRE_LOOK, side="right"))
