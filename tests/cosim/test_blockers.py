@@ -41,9 +41,12 @@ bays = ["r0b0", "r0b4", "r0b5", "r0b6", "r0b7", "r0b8", "r1b0", "r1b1", "r1b2", 
         "r1b5", "r1b7", "r1b8"]
 [[leaving]]
 bay = "r1b7"
-leave_time = 6.0
+leave_time = 8.0
 route = ["a0w", "out"]
 """
+# leave_time: the car comes out while the ego is on its way past it, so that each waits for the
+# other (7-10 s gives that; since forward manoeuvres are as fast as their clearance allows, at
+# 6 s the ego already waits where the car can drive past it, and no room needs making)
 
 
 def test_the_ego_makes_room_for_a_car_that_waits_for_it(tmp_path):
