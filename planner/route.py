@@ -404,7 +404,8 @@ def nearest_reachable(
 
 def manoeuvre_marks(m: Manoeuvre, spacing: float) -> FloatArray:
     """Marks (n, 4) along a manoeuvre: every ``spacing`` [m] of each single-gear piece and at its
-    end (the cusps), heading the car faces [rad], gear."""
+    end (the cusps), heading the car faces [rad], gear; one mark at its end if it has no length
+    (it starts at a goal pose)."""
     out = []
     for poses, gear in m.segments():
         s = arc_length(poses)
@@ -415,6 +416,7 @@ def manoeuvre_marks(m: Manoeuvre, spacing: float) -> FloatArray:
         at = at[(at > 0.25 * spacing) | (at == s[-1])]
         idx = np.minimum(np.searchsorted(s, at), len(poses) - 1)
         out.append(np.column_stack([poses[idx], np.full(len(idx), float(gear))]))
-    if not out:
-        raise PlannerError("manoeuvre has zero length: nothing to mark")
+    if not out:  # the search started at a goal pose (a replan where the car already stands)
+        last = float(m.gear[-1]) if len(m.gear) and m.gear[-1] != 0 else 1.0
+        return np.append(m.poses[-1, :3], last)[None, :]
     return np.vstack(out)

@@ -84,6 +84,20 @@ def test_manoeuvre_marks_end_each_gear_at_its_cusp():
     assert marks[-1, 0] == pytest.approx(0.5) and marks[-1, 3] == -1
 
 
+def test_a_manoeuvre_without_length_is_one_mark_at_its_end():
+    # a replan from where the car already stands at a goal pose (random:8037 after an avoidance
+    # ended there) searched a manoeuvre of no length; its marks raised an error and ended the run
+    class Fake:
+        poses = np.array([[3.0, 4.0, 0.5], [3.0, 4.0, 0.5]])
+        gear = np.array([-1, -1])
+
+        def segments(self):
+            return [(self.poses, -1)]
+
+    marks = manoeuvre_marks(Fake(), spacing=0.5)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(marks, [[3.0, 4.0, 0.5, -1.0]])
+
+
 def test_a_car_closer_to_a_parked_car_than_the_fields_inflation_still_gets_a_route():
     # where an avoidance left the car in random:4 (policy replan), 2.1 m from its goal: its rear
     # axle in the field's inflated obstacles (the field keeps a point 1.05 m from everything),
