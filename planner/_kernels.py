@@ -1370,11 +1370,8 @@ def _zero_spans_all(h, sofs, bufs, e, p, q):  # pragma: no cover - compiled
         for buf in bufs:
             split_zero(_split_level(buf, shp, sofs, k), ptr, st, so)
     ptr, st, so = _mg_spans(h, 0)
-    for j in range(shp[0, 0]):
-        for r in range(ptr[j], ptr[j + 1]):
-            e[j, st[r] : so[r]] = 0.0
-            p[j, st[r] : so[r]] = 0.0
-            q[j, st[r] : so[r]] = 0.0
+    for a in (e, p, q):
+        zero_spans(a, ptr, st, so)
 
 
 @njit(cache=True)
