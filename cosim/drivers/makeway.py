@@ -77,6 +77,18 @@ class MakingWay:
 
     cars: frozenset[str]
     arrived: float | None = None
+    still_since: float | None = None  # [s] standing still short of the pose since
+
+    def stuck(self, t: float, standing: bool, patience: float) -> bool:
+        """Whether the car has stood still (``standing``) for ``patience`` [s] at time ``t``
+        [s] on its way to the pose: a car that was moving when the pose was chosen may stand
+        across the way there now, waiting for the ego in turn."""
+        if not standing:
+            self.still_since = None
+            return False
+        if self.still_since is None:
+            self.still_since = t
+        return t - self.still_since >= patience
 
     def done_waiting(self, t: float, waiting: set[str], standing_near: set[str]) -> bool:
         """Whether to drive on at time ``t`` [s]: none of ``cars`` still waits for the ego

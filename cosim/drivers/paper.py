@@ -508,6 +508,10 @@ class PaperDriver:
         if way is None:
             raise RuntimeError("_make_room is only called while making room")
         if not self.tracker.done:
+            # trapped as in _watch_standstill: still, and not waiting for a car in conflict
+            standing = abs(obs.ego.v) <= STOP_SPEED and not self._action.record.conflict
+            if way.stuck(obs.t, standing, TRAP_TIME):
+                return self._abandon_making_room(obs, point, cte)
             return self._decide(obs, point, cte)
         standing = set(_ids(obs, self._standing_near(obs)))
         if way.done_waiting(obs.t, set(obs.yielding), standing):
@@ -522,6 +526,17 @@ class PaperDriver:
             cross_track_error=cte, conflict=True,
         )  # fmt: skip
         return Action(Command(s.steer, -self.params.max_decel), record, gear=self.tracker.gear)
+
+    def _abandon_making_room(self, obs: Observation, point: np.ndarray, cte: float) -> Action:
+        """The pose to make room at is out of reach (the car stood still ``TRAP_TIME`` on the
+        way: in ``random:164`` a car that was pulling out when the pose was chosen stopped
+        behind the reversing ego, waiting for it): make room again from here, now with the
+        cars that stand near, or plan round them."""
+        self._making_way = None
+        if not (self._make_way(obs) or self._replan_around(obs)):
+            self.give_up = "no drivable route from where the car stopped making room"
+        self.supervisor.reset()
+        return self._decide(obs, point, cte)
 
     def _replan_around(self, obs: Observation) -> bool:
         """From a standstill: a new plan that also knows the cars standing near the ego that are
