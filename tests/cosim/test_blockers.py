@@ -5,6 +5,8 @@
   stands across the route). The ego makes room, lets it pass and parks.
 - A van stops in the aisle (a SUMO stop on the lane, not in a bay) 18 m beyond where the ego
   first sees it across its route: the ego plans round it and parks beyond it.
+- The ego backs up to make room; a car that pulled out behind it since stops there, waiting for
+  the ego in turn: the ego gives that manoeuvre up and makes room again from where it stands.
 - Policy ``replan``: a van stops in the aisle ahead of the ego; the refreshed field routes the
   ego round it before it is close, with no avoider at all.
 """
@@ -17,6 +19,7 @@ import numpy as np
 import pytest
 
 from cosim import RunConfig, run_scenario
+from cosim.drivers.makeway import MakingWay
 from cosim.runs.result import RunResult
 from sumo_net import load_scenario
 
@@ -105,3 +108,64 @@ def test_the_refreshed_field_routes_round_a_van_with_no_avoider():
     abeam = run.steps[(run.steps["x"] - x_van).abs() < 0.5]
     assert len(abeam) and abeam["t"].iloc[0] < stood["t"].iloc[-1]
     assert (abeam["y"] - y_van).abs().min() > 1.8
+
+
+# random:164 as its run wrote it: the ego waits for r1b2's car pulling out ahead and backs up to
+# make room; r1b7's car, pulling out behind while the pose was chosen, stops behind the reversing
+# ego and waits for it. The ego stood there with its rear sonar at 0.12 m until the timeout.
+BACKED_INTO_A_WAITING_CAR = """name = "random_164"
+timeout = 180.0
+[lot]
+rows = 2
+bays_per_row = 10
+bay_width = 2.55
+bay_length = 5.0
+aisle_width = 6.26
+bay_angle = 1.5707963267948966
+entrance = "east"
+exit = "east"
+[ego]
+start = { x = 49.52, y = 9.695, psi = 3.141592653589793 }
+goal_bay = "r1b0"
+[occupancy]
+bays = ["r0b1", "r0b2", "r0b5", "r0b6", "r1b2", "r1b6", "r1b7"]
+[[traffic]]
+id = "0"
+route = ["in", "a0w", "a0e", "out"]
+depart = 38.6
+speed = 2.34
+[[leaving]]
+bay = "r1b2"
+leave_time = 14.5
+route = ["a0w", "a0e", "out"]
+[[leaving]]
+bay = "r1b7"
+leave_time = 15.1
+route = ["a0w", "a0e", "out"]
+"""
+
+
+def test_a_make_room_manoeuvre_blocked_by_a_car_that_came_since_is_given_up(tmp_path):
+    path = tmp_path / "backed.toml"
+    path.write_text(BACKED_INTO_A_WAITING_CAR)
+    raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0, policy="smooth"))
+    s = raw.summary
+    assert s["outcome"] == "reached_goal", s
+    assert s["made_way"] >= 2  # the blocked manoeuvre, then room made again from where it stood
+    assert s["min_clearance_m"] > 0.0
+    steps = RunResult.from_raw(raw).steps
+    # it stood no longer than TRAP_TIME (5 s) plus a control period with its rear to that car
+    rear = steps["reason"] == "rear_close"
+    runs = (rear != rear.shift()).cumsum()[rear]
+    longest = steps[rear].groupby(runs)["t"].agg(lambda t: t.max() - t.min()).max()
+    assert rear.any() and longest <= 6.0  # braking, TRAP_TIME still, a control period
+
+
+def test_making_way_counts_standing_still_on_the_way_to_the_pose():
+    way = MakingWay(frozenset({"a"}))
+    assert not way.stuck(10.0, True, 5.0)
+    assert not way.stuck(14.9, True, 5.0)
+    assert way.stuck(15.0, True, 5.0)
+    assert not way.stuck(15.1, False, 5.0)  # it moved: the count starts again
+    assert not way.stuck(19.0, True, 5.0)
+    assert way.stuck(24.0, True, 5.0)
