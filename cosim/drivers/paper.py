@@ -509,8 +509,8 @@ class PaperDriver:
             raise RuntimeError("_make_room is only called while making room")
         if not self.tracker.done:
             # trapped as in _watch_standstill: still, and not waiting for a car in conflict
-            standing = abs(obs.ego.v) <= STOP_SPEED and not self._action.record.conflict
-            if way.stuck(obs.t, standing, TRAP_TIME):
+            still = abs(obs.ego.v) <= STOP_SPEED and not self._action.record.conflict
+            if way.stuck(obs.t, still, TRAP_TIME):
                 return self._abandon_making_room(obs, point, cte)
             return self._decide(obs, point, cte)
         standing = set(_ids(obs, self._standing_near(obs)))
