@@ -2,7 +2,9 @@
 
 Run ``python bench/planner.py`` (full: 200x120 ... 2000x1200) or ``python bench/planner.py
 --quick`` (200x120 and 400x240). Prints, per grid and method: wall time (best of --repeat), its
-ratio to the paper's Gauss-Seidel measured in the same run, iterations, the share of free cells from
+ratio to the paper's Gauss-Seidel measured in the same run and to ``multigrid-log-peeled`` (the
+unbanded default with its V solves in Python-level CG, which the default used on these lots until
+2026-12-21), iterations, the share of free cells from
 which steepest descent reaches the goal, and the max-abs error of V = 1 - U against the sparse
 direct solve. Slow methods are skipped where their predicted time exceeds --limit seconds.
 
@@ -305,7 +307,8 @@ class RoundsB2ac:
 
 
 HEADER = (
-    "| method | time [s] | GS time / time | iterations | descent success | max-abs err vs direct |"
+    f"| method | time [s] | GS time / time | {TODAY} / time | iterations | descent success "
+    "| max-abs err vs direct |"
 )
 RESOLUTIONS = {"200x120": 0.5, "400x240": 0.25, "1000x600": 0.1, "2000x1200": 0.05}  # [m]
 # predicted time grows like cells**p from the previous grid
@@ -352,7 +355,7 @@ def run(
             f"free cells {free:.0%}"
         )
         print(HEADER)
-        print("|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|")
         results: dict[str, tuple[Field, float]] = {}
         order = ["direct", "gauss-seidel"] + [
             m for m in methods if m not in ("direct", "gauss-seidel")
@@ -366,7 +369,7 @@ def run(
                 cap = limit if method in ("gauss-seidel", "direct") else limit_other
                 if predicted > cap:
                     why = f"skipped (predicted {predicted:.0f} s > {cap:.0f} s)"
-                    print(f"| {method} | {why} | | | | |")
+                    print(f"| {method} | {why} | | | | | |")
                     rows.append(
                         {"grid": size, "method": method, "skipped": True, "predicted_s": predicted}
                     )  # noqa: E501
@@ -377,19 +380,24 @@ def run(
             results[method] = (field, t)
         ref = field_v(results["direct"][0]) if "direct" in results else None
         gs_t = results["gauss-seidel"][1] if "gauss-seidel" in results else None
+        # the unbanded default's V solves in Python-level CG (solvers.mg_pcg): the baseline of
+        # the default, which solves these lots unbanded with the compiled CG (the same bits)
+        base_t = results[TODAY][1] if TODAY in results else None
         for method, (field, t) in results.items():
             share = float(descent_success(field)[field.reachable].mean())
             err = float(np.abs(field_v(field) - ref).max()) if ref is not None else float("nan")
             ratio = gs_t / t if gs_t else float("nan")
             r_txt = f"{ratio:.3g}x" if gs_t else "n/a (paper's GS not run)"
             its = field.iterations
-            print(f"| {method} | {t:.3f} | {r_txt} | {its} | {share:.4%} | {err:.1e} |")
+            b_txt = f"{base_t / t:.2f}x" if base_t else "n/a"
+            print(f"| {method} | {t:.3f} | {r_txt} | {b_txt} | {its} | {share:.4%} | {err:.1e} |")
             rows.append(
                 {
                     "grid": size,
                     "method": method,
                     "seconds": t,
                     "gs_ratio": ratio,
+                    "peeled_ratio": base_t / t if base_t else float("nan"),
                     "iterations": field.iterations,
                     "descent_success": share,
                     "max_abs_err_vs_direct": err,
@@ -705,12 +713,14 @@ def run_window(seed: int) -> list[dict]:
         "| boundary cells held at 0 | path apart [m] |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
-    full, t_full = best_of(lambda: solve_field(grid, goal), 1)
+    # best of 2: the first call in a process may load or compile the kernels (16-24 s after a
+    # kernel changed; on 2026-12-21 a single call timed that as the full solve: 14.2 s)
+    full, t_full = best_of(lambda: solve_field(grid, goal), 2)
     n_full = int(full.reachable.sum())
     print(f"| full ({full.method}) | {t_full:.2f} | 1x | {n_full} | 0 | 0 | 0 | 0 | 0 | 0 |")
     rows = [{"table": "window", "solve": "full", "seconds": t_full}]
     for band, factor in ((6.0, 4), (8.0, 4), (8.0, 2)):
-        win, t = best_of(partial(solve_window, grid, goal, start, band=band, factor=factor), 1)
+        win, t = best_of(partial(solve_window, grid, goal, start, band=band, factor=factor), 2)
         e = window_error(win, full)
         print(
             f"| band {band:g} m, coarse x{factor} | {t:.2f} | {t_full / t:.1f}x | "

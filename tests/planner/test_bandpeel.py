@@ -129,10 +129,16 @@ def test_default_bands_a_dense_lot_at_0_1_m_and_equals_the_unbanded_default():
 
 
 def test_shallow_or_small_fields_stay_unbanded_bit_for_bit():
+    """The default solves them unbanded with its V solves compiled (``fastsolve.mg_pcg_fast``):
+    the field of ``multigrid-log-peeled`` (Python-level CG) bit for bit, peeling included (the
+    90 % lot at 0.2 m, below MIN_CELLS, peels)."""
+    for res, occ in ((0.25, 0.35), (0.2, 0.9)):
+        lot = car_park(res, np.random.default_rng(2), occupancy=occ)
+        new = solve_field(lot.grid, lot.goal)
+        old = solve_field(lot.grid, lot.goal, method="multigrid-log-peeled")
+        np.testing.assert_array_equal(new.potential, old.potential)
+        assert new.iterations == old.iterations
     lot = car_park(0.25, np.random.default_rng(2), occupancy=0.35)
-    new = solve_field(lot.grid, lot.goal)
-    old = solve_field(lot.grid, lot.goal, method="multigrid-log-peeled")
-    np.testing.assert_array_equal(new.potential, old.potential)
     problem = _problem(lot.grid, lot.goal)
     deep_enough = B.solve_banded(problem, TOL, 200, min_cells=0, deep=1e9)
     np.testing.assert_array_equal(deep_enough.values, S.solve_peeled(problem, TOL, 200).values)
