@@ -144,7 +144,7 @@ def solve_banded(
     estimate. Problems with fewer than ``min_cells`` unknown cells or an estimate below ``deep``
     everywhere, and any whose gaps or descent do not verify, are solved by ``fallback`` (default
     ``solvers.solve_peeled`` with each V solve one compiled call, ``fastsolve.mg_pcg_fast``: bit
-    for bit the unbanded default ``"multigrid-log-peeled"``, 1.5 to 2.4 x faster than with its
+    for bit the unbanded default ``"multigrid-log-peeled"``, 1.2 to 2.4 x faster than with its
     Python-level ``solvers.mg_pcg``, which the default used until 2026-12-21) instead."""
     if fallback is None:
         fallback = lambda: S.solve_peeled(problem, tol, max_iter, pcg=F.mg_pcg_fast)  # noqa: E731
