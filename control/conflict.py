@@ -8,8 +8,12 @@ The rule (vectorised over obstacles, prediction times and path points):
   ``wheelbase + front_overhang`` ahead of the rear axle, widened by ``speed * time_margin`` on
   both sides for timing uncertainty (clipped to the path ahead and its end);
 - each obstacle moves at constant velocity; it conflicts if at some prediction time
-  ``t = 0, dt, ..., horizon`` it is closer than ``radius + width/2 + margin`` to a path point in
-  the ego's window at that time;
+  ``t = 0, dt, ..., horizon`` it is closer than ``width/2 + margin`` to a path point in the ego's
+  window at that time. Its shape: its body rectangle where ``obstacles_heading`` and
+  ``obstacles_size`` are given (kept at its present heading), else its bounding circle (the
+  point within ``radius + width/2 + margin``). The circle of a 4.6 x 1.8 m car reaches 2.5 m to
+  its side, so a car driving in the other lane of a two-way aisle (3.6 m beside the ego's path in
+  ``random:11088``) was a conflict for its whole approach; its rectangle reaches 0.9 m;
 - obstacles slower than ``stationary_speed`` (parked or waiting cars) are never conflicts: the
   static planner already routes around them.
 """
@@ -74,12 +78,16 @@ def predict_path_conflict(
     time_margin: float = 1.0,  # [s] timing uncertainty, widens the ego's window
     stationary_speed: float = 0.2,  # [m/s] obstacles slower than this are not conflicts
     path_step: float = 0.25,  # [m] resampling of the path
+    obstacles_heading: ArrayLike | None = None,  # (n,) [rad] body headings: rectangles
+    obstacles_size: ArrayLike | None = None,  # (n, 2) [m] body lengths and widths
 ) -> NDArray[np.bool_]:
     """Boolean (n,): which obstacles come within reach of the ego's path window in the horizon.
 
     ``path_ahead`` (k, 2) [m] is the planned path (the whole path is fine: the ego is projected
     onto it); ``obstacles_xy``/``obstacles_vel`` (n, 2) [m], [m/s]; ``obstacles_radius`` (n,) [m]
-    is each obstacle's bounding-circle radius; ``horizon`` and ``dt`` [s].
+    is each obstacle's bounding-circle radius; ``horizon`` and ``dt`` [s]. With
+    ``obstacles_heading`` (n,) [rad] and ``obstacles_size`` (n, 2) [m] (length, width) each
+    obstacle is its body rectangle instead, and the radius is not used.
     """
     path = np.asarray(path_ahead, dtype=np.float64)
     if path.ndim != 2 or path.shape[1] != 2 or path.shape[0] < 1 or not np.isfinite(path).all():
@@ -101,6 +109,7 @@ def predict_path_conflict(
         )
     if (rad < 0).any():
         raise ControlError("predict_path_conflict: obstacles_radius must be >= 0 [m]")
+    boxes = _boxes(obstacles_heading, obstacles_size, xy.shape[0])
     _positive("horizon", horizon)
     _positive("dt", dt)
     if dt > horizon:
@@ -129,7 +138,40 @@ def predict_path_conflict(
 
     moving = np.hypot(vel[:, 0], vel[:, 1]) >= max(stationary_speed, 1e-12)
     pos = xy[:, None, :] + vel[:, None, :] * t[None, :, None]  # (n, m, 2)
-    d2 = np.sum((pos[:, :, None, :] - q[None, None, :, :]) ** 2, axis=-1)  # (n, m, K)
-    reach = rad + 0.5 * params.width + margin  # (n,)
+    rel = q[None, None, :, :] - pos[:, :, None, :]  # (n, m, K, 2)
+    if boxes is None:
+        d2 = np.sum(rel**2, axis=-1)  # (n, m, K)
+        reach = rad + 0.5 * params.width + margin  # (n,)
+    else:  # squared distance to each rectangle, in its own frame
+        heading, half = boxes
+        c, s = np.cos(heading)[:, None, None], np.sin(heading)[:, None, None]
+        along = np.abs(rel[..., 0] * c + rel[..., 1] * s) - half[:, 0, None, None]
+        across = np.abs(rel[..., 1] * c - rel[..., 0] * s) - half[:, 1, None, None]
+        d2 = np.maximum(along, 0.0) ** 2 + np.maximum(across, 0.0) ** 2
+        reach = np.full(n, 0.5 * params.width + margin)
     close = (d2 < (reach**2)[:, None, None]) & window[None]
     return moving & close.any(axis=(1, 2))
+
+
+def _boxes(heading: ArrayLike | None, size: ArrayLike | None, n: int) -> tuple | None:
+    """(headings (n,), half sizes (n, 2)) of the obstacles' rectangles, or None (circles)."""
+    if heading is None and size is None:
+        return None
+    if heading is None or size is None:
+        raise ControlError(
+            "predict_path_conflict: give obstacles_heading and obstacles_size together (or "
+            "neither, for bounding circles)"
+        )
+    h = np.asarray(heading, dtype=np.float64).ravel()
+    wl = np.asarray(size, dtype=np.float64).reshape(-1, 2) if np.size(size) else np.zeros((0, 2))
+    if h.shape[0] != n or wl.shape[0] != n:
+        raise ControlError(
+            f"predict_path_conflict: obstacles_heading (n,) and obstacles_size (n, 2) must "
+            f"describe the {n} obstacles, got {h.shape} and {np.shape(size)}"
+        )
+    if not (np.isfinite(h).all() and np.isfinite(wl).all()) or (wl < 0).any():
+        raise ControlError(
+            "predict_path_conflict: obstacles_heading must be finite and obstacles_size finite "
+            "and >= 0 [m]"
+        )
+    return h, 0.5 * wl

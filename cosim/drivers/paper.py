@@ -60,6 +60,7 @@ from planner.marks import arc_length
 
 MARK_AT_CAR = 1.5  # [m] a mark this close counts as in reach whatever its bearing
 LOOK_AHEAD_POINTS = 120  # path points (0.25 m apart: 30 m) checked for conflicts
+TURNING_RATE = 0.05  # [rad/s] a car turning faster than this is a circle for that check
 PROGRESS_WINDOW = 80  # path points searched for the ego's progress each step
 TRAP_TIME = 5.0  # [s] standing still this long, not at the goal and not waiting: plan again
 MAX_CORRECTIONS = 3  # new routes from a standstill before the driver gives up
@@ -426,18 +427,31 @@ class PaperDriver:
         watched = cars.moving & ~follower
         if not watched.any() or len(ahead) <= 1:
             return False
-        radius = 0.5 * np.hypot(cars.lengths[watched], cars.widths[watched])
-        flags = predict_path_conflict(
-            ahead,
-            s,
-            self.params,
-            cars.centres[watched],
-            cars.velocities[watched],
-            radius,
-            self.config.horizon,
-            self.config.control_period,
-        )
-        return bool(np.any(flags))
+        # a car driving straight is its rectangle; one turning (pulling out of a bay) its
+        # bounding circle, which holds its body at any heading it turns to
+        turning = np.abs(cars.yaw_rates) > TURNING_RATE
+        for circles in (False, True):
+            which = watched & (turning == circles)
+            if not which.any():
+                continue
+            shape = {} if circles else {
+                "obstacles_heading": cars.headings[which],
+                "obstacles_size": np.column_stack([cars.lengths[which], cars.widths[which]]),
+            }  # fmt: skip
+            flags = predict_path_conflict(
+                ahead,
+                s,
+                self.params,
+                cars.centres[which],
+                cars.velocities[which],
+                0.5 * np.hypot(cars.lengths[which], cars.widths[which]),
+                self.config.horizon,
+                self.config.control_period,
+                **shape,
+            )
+            if flags.any():
+                return True
+        return False
 
     def _correct(self, obs: Observation) -> bool:
         """Near the goal, out of marks: out and in again; elsewhere (trapped): a new plan."""

@@ -31,6 +31,7 @@ class OtherCars:
     velocities: np.ndarray  # (n, 2) [m/s] from the change of centre over the last SUMO step
     moving: np.ndarray  # (n,) bool: not parked and faster than 0.05 m/s
     rects: np.ndarray  # (n, 4, 2) body rectangles [m]
+    yaw_rates: np.ndarray  # (n,) [rad/s] from the change of heading over the last SUMO step
 
     def __len__(self) -> int:
         return len(self.ids)

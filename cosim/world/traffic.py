@@ -27,19 +27,22 @@ EGO_RADIUS = 3.0  # [m] more than half the ego's diagonal: cars farther away are
 
 
 class VelocityEstimator:
-    """Velocity of every car from the change of its centre over one SUMO step (from SUMO's speed
-    and heading in the step a car is first seen)."""
+    """Velocity and yaw rate of every car from the change of its centre and heading over one
+    SUMO step (SUMO's speed along its heading, and no turning, in the step a car is first
+    seen)."""
 
     def __init__(self, dt: float) -> None:
         self.dt = dt  # [s]
         self._prev_ids: tuple[str, ...] = ()
         self._prev_centres = np.zeros((0, 2))
+        self._prev_headings = np.zeros(0)
 
     def __call__(self, traffic: Traffic) -> OtherCars:
         """The cars of ``traffic`` with velocities and the moving mask added (SUMO's speed along
         the heading for a car not seen in the step before)."""
         if traffic.ids == self._prev_ids:  # the usual case: the same cars as one step ago
             vel = (traffic.centres - self._prev_centres) / self.dt
+            turn = traffic.headings - self._prev_headings
         else:
             index = {vid: i for i, vid in enumerate(self._prev_ids)}
             prev = np.array([index.get(vid, -1) for vid in traffic.ids], dtype=np.intp)
@@ -49,7 +52,11 @@ class VelocityEstimator:
                 [np.cos(traffic.headings), np.sin(traffic.headings)]
             )
             vel[seen] = (traffic.centres[seen] - self._prev_centres[prev[seen]]) / self.dt
+            turn = np.zeros(len(traffic.ids))
+            turn[seen] = traffic.headings[seen] - self._prev_headings[prev[seen]]
         self._prev_ids, self._prev_centres = traffic.ids, traffic.centres
+        self._prev_headings = traffic.headings
+        yaw_rates = (np.mod(turn + math.pi, 2.0 * math.pi) - math.pi) / self.dt
         moving = ~traffic.parked & (np.linalg.norm(vel, axis=1) > MOVING_SPEED)
         return OtherCars(
             ids=traffic.ids,
@@ -62,6 +69,7 @@ class VelocityEstimator:
             velocities=vel,
             moving=moving,
             rects=traffic.rects,
+            yaw_rates=yaw_rates,
         )
 
 

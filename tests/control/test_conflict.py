@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -112,3 +113,40 @@ def test_validation(kwargs: dict, match: str) -> None:
     args.update(kwargs)
     with pytest.raises(ControlError, match=match):
         predict_path_conflict(**args)
+
+
+def test_rectangles_let_a_car_pass_in_the_other_lane_but_not_across_the_path() -> None:
+    """A 4.6 x 1.8 m car driving toward the ego in the other lane of a two-way aisle, 3.6 m
+    beside the path (random:11088): its bounding circle (2.47 m) reaches within 0.9 + 0.3 m of
+    the path, its rectangle does not. Driving across the path it conflicts either way."""
+    size = np.array([[4.6, 1.8]])  # [m] length, width
+    radius = 0.5 * math.hypot(4.6, 1.8)
+
+    def both(xy, vel, heading):  # type: ignore[no-untyped-def]
+        args = (PATH, EGO, PARAMS, [xy], [vel], [radius], 6.0, 0.1)
+        circle = predict_path_conflict(*args)[0]
+        box = predict_path_conflict(*args, obstacles_heading=[heading], obstacles_size=size)[0]
+        return bool(circle), bool(box)
+
+    assert both((25.0, 3.6), (-2.0, 0.0), math.pi) == (True, False)  # the other lane
+    assert both((25.0, 2.0), (-2.0, 0.0), math.pi) == (True, True)  # 0.2 m beside the ego's
+    assert both((10.0, -8.0), (0.0, 2.0), math.pi / 2) == (True, True)  # across the path
+    # the rectangle's heading counts: turned across the aisle, 3.4 m beside the path, its
+    # length reaches 2.3 m toward it (1.1 m off), along the aisle its width 0.9 m (2.5 m off)
+    assert both((25.0, 3.4), (-2.0, 0.0), math.pi / 2) == (True, True)
+    assert both((25.0, 3.4), (-2.0, 0.0), math.pi) == (True, False)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"obstacles_heading": [0.0]}, "together"),
+        ({"obstacles_heading": [0.0, 1.0], "obstacles_size": [[4.0, 2.0]]}, "describe"),
+        ({"obstacles_heading": [0.0], "obstacles_size": [[-4.0, 2.0]]}, ">= 0"),
+    ],
+)
+def test_rectangle_validation(kwargs: dict, match: str) -> None:
+    with pytest.raises(ControlError, match=match):
+        predict_path_conflict(
+            PATH, EGO, PARAMS, [[1.0, 1.0]], [[1.0, 0.0]], [1.0], 5.0, 0.1, **kwargs
+        )

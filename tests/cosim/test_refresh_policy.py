@@ -39,6 +39,7 @@ def _with_car(obs: Observation, x: float, y: float, psi: float) -> Observation:
         rects=np.concatenate(
             [o.rects, rectangles(centre, np.array([psi]), np.array([length]), np.array([width]))]
         ),
+        yaw_rates=np.append(o.yaw_rates, 0.0),
     )
     return dataclasses.replace(obs, others=others)
 

@@ -3,6 +3,7 @@ SUMO's own lanes ahead of a car, realistic pull-outs, and the poses the ego make
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tempfile
 
@@ -41,6 +42,7 @@ def one_car(speed: float, heading: float = 0.0) -> OtherCars:
         velocities=np.array([[speed * math.cos(heading), speed * math.sin(heading)]]),
         moving=np.array([speed > 0.05]),
         rects=rectangles(centres, h, lengths, widths),
+        yaw_rates=np.zeros(1),
     )
 
 
@@ -177,3 +179,15 @@ def test_a_car_seen_for_the_first_time_moves_at_sumos_speed_along_its_heading():
     later = est(_traffic(("a", "b"), [0.2, 9.0], 3.0))
     assert later.velocities[0] == pytest.approx([2.0, 0.0])
     assert np.linalg.norm(later.velocities[1]) == pytest.approx(3.0)
+
+
+def test_yaw_rates_come_from_the_change_of_heading_across_the_branch_cut():
+    est = VelocityEstimator(dt=0.1)
+    cars = _traffic(("a", "b"), [0.0, 9.0], 1.0)
+    first = est(cars)
+    assert first.yaw_rates.tolist() == [0.0, 0.0]  # no heading a step before
+    # "a" turns 0.02 rad left across +-pi (from pi - 0.01 to -pi + 0.01); "b" drives straight
+    before = dataclasses.replace(cars, headings=np.array([math.pi - 0.01, 0.3]))
+    after = dataclasses.replace(cars, headings=np.array([-math.pi + 0.01, 0.3]))
+    est(before)
+    assert est(after).yaw_rates == pytest.approx([0.2, 0.0])
