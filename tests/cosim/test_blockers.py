@@ -169,3 +169,53 @@ def test_making_way_counts_standing_still_on_the_way_to_the_pose():
     assert not way.stuck(15.1, False, 5.0)  # it moved: the count starts again
     assert not way.stuck(19.0, True, 5.0)
     assert way.stuck(24.0, True, 5.0)
+
+
+# random:11088 as its run wrote it: the avoider takes the ego past the goal bay round r0b6's car
+# pulling out; from a new route the ego would back up, while car_1 drives toward it in the
+# aisle's other lane, 3.6 m to its side. That car's bounding circle (2.47 m) reached the path:
+# a conflict for its whole approach, 15 s standing still, and the run stalled.
+ONCOMING_IN_THE_OTHER_LANE = """name = "random_11088"
+timeout = 180.0
+[lot]
+rows = 2
+bays_per_row = 12
+bay_width = 2.51
+bay_length = 5.15
+aisle_width = 7.28
+bay_angle = 1.0471975511965976
+entrance = "east"
+exit = "east"
+[ego]
+start = { x = 63.414580215983065, y = 11.17503082948986, psi = 3.141592653589793 }
+goal_bay = "r0b4"
+[occupancy]
+bays = ["r0b1", "r0b3", "r0b5", "r0b6", "r0b8", "r0b9", "r0b10", "r0b11", "r1b0", "r1b1",
+        "r1b4", "r1b5", "r1b6", "r1b7", "r1b8", "r1b9", "r1b11"]
+[[traffic]]
+id = "0"
+route = ["in", "a0w", "a0e", "out"]
+depart = 38.7
+speed = 2.53
+[[traffic]]
+id = "1"
+route = ["in", "a0w", "a0e", "out"]
+depart = 11.4
+speed = 2.03
+[[leaving]]
+bay = "r0b6"
+leave_time = 15.4
+route = ["a0e", "out"]
+"""
+
+
+def test_a_car_in_the_other_lane_is_no_conflict(tmp_path):
+    path = tmp_path / "oncoming.toml"
+    path.write_text(ONCOMING_IN_THE_OTHER_LANE)
+    raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0, policy="smooth"))
+    assert raw.summary["outcome"] == "reached_goal", raw.summary
+    steps = RunResult.from_raw(raw).steps
+    still = steps["v"].abs() < 0.05
+    runs = (still != still.shift()).cumsum()[still]
+    longest = steps[still].groupby(runs)["t"].agg(lambda t: t.max() - t.min()).max()
+    assert longest < 10.0  # it stood 15 s, waiting for car_1 to pass in the other lane
