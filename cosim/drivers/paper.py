@@ -89,6 +89,7 @@ MANOEUVRE_LOOK = 4.0  # [m] (braking from 2 m/s to 1 m/s at SPEED_GAIN takes abo
 MANOEUVRE_TRAFFIC = 15.0  # [m] a car that is not parked this close (centres): manoeuvre_speed
 # (the clearance is planned to parked cars only; a faster ego closed in on a van slowing down
 # ahead of it until the conflict predictor stopped it)
+GUARD_GROW = 0.02  # [m] the stopping check's body is this larger on every side (_would_hit)
 MAX_MAKE_WAYS = 4  # manoeuvres making room for cars that wait for the ego, per run
 REJOIN_REASONS = ("marks_lost", "off_path")  # the avoider holds on only for these: join again
 REJOIN_PERIOD = 1.0  # [s] between two such joins
@@ -152,6 +153,7 @@ class PaperDriver:
         self._making_way: MakingWay | None = None
         self._planned_around: frozenset[str] = frozenset()  # standing cars the route avoids
         self._rejoined = -math.inf  # [s] when the route was last joined again after avoiding
+        self._guarded: object = None  # the route the stopping check stopped the car on
         self.give_up: str | None = self.plan.failure
         self._clear_checker: FootprintChecker | None = None  # see _mark_clearance
         self._clear_for: object = None
@@ -234,6 +236,14 @@ class PaperDriver:
             # a searched manoeuvre may pass close to parked cars: slowly where it does
             limit = SPEED_GAIN * (self._manoeuvre_cap(obs, mark_index) - s.v)  # [m/s^2]
             cmd = Command(cmd.steer, min(cmd.accel, limit))
+        if decision.mode == "NN" and (
+            self._guarded is plan.current or self._would_hit(obs, gear, cmd.accel)
+        ):
+            # the tracker drives the route, but its error has eaten the planned clearance: stand
+            # until a new route (the trap watch plans one from here) rather than drive into the car
+            self._guarded = plan.current
+            cmd = Command(cmd.steer, -self.params.max_decel)
+            decision = replace(decision, reason="guard")
         handback = was == "FC" and self.supervisor.target == "NN"
         # the avoider is done but the route is out of its reach: join it again from here
         rejoin = decision.reason in REJOIN_REASONS and obs.t - self._rejoined >= REJOIN_PERIOD
@@ -243,6 +253,37 @@ class PaperDriver:
             self._replan(s.x, s.y, s.psi)
         record = _record(decision, mark_index, cte, conflict, nn_cmd, fc_cmd, fired)
         return Action(cmd, record, gear=gear)
+
+    def _would_hit(self, obs: Observation, gear: int, accel: float) -> bool:
+        """Whether the ego's body, grown by ``GUARD_GROW``, would touch another car's body as it
+        brakes hard after one more control period at its speed (or, standing, the speed that
+        ``accel`` [m/s^2] gives it in ``gear``) and steering angle, checked half-way and at the
+        end of that distance."""
+        s, p = obs.ego, self.params
+        if not len(obs.others):
+            return False
+        dt = self.config.control_period
+        standing = abs(s.v) <= STOP_SPEED
+        speed = max(abs(s.v), abs(accel) * dt) if standing else abs(s.v)  # [m/s]
+        sign = float(gear) if standing else math.copysign(1.0, s.v)
+        reach = speed * dt + speed * speed / (2.0 * p.max_decel)  # [m]
+        curvature = math.tan(s.steer) / p.wheelbase  # [1/m]
+        for d in (0.5 * reach, reach):
+            turn = sign * d * curvature  # [rad]
+            chord = sign * d if abs(turn) < 1e-9 else 2.0 * math.sin(0.5 * turn) / curvature
+            heading = s.psi + 0.5 * turn
+            ahead = replace(
+                s, x=s.x + chord * math.cos(heading), y=s.y + chord * math.sin(heading),
+                psi=s.psi + turn,
+            )  # fmt: skip
+            centre = footprint(ahead, p).mean(axis=0, keepdims=True)
+            body = rectangles(
+                centre, np.array([ahead.psi]), np.array([p.length + 2.0 * GUARD_GROW]),
+                np.array([p.width + 2.0 * GUARD_GROW]),
+            )[0]  # fmt: skip
+            if overlaps(body, obs.others.rects).any():
+                return True
+        return False
 
     def _manoeuvre_cap(self, obs: Observation, mark_index: int) -> float:
         """The forward speed cap [m/s] at mark ``mark_index`` of a searched manoeuvre, from the

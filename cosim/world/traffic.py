@@ -38,8 +38,8 @@ class VelocityEstimator:
         self._prev_headings = np.zeros(0)
 
     def __call__(self, traffic: Traffic) -> OtherCars:
-        """The cars of ``traffic`` with velocities and the moving mask added (SUMO's speed along
-        the heading for a car not seen in the step before)."""
+        """The cars of ``traffic`` with velocities, yaw rates and the moving mask added (SUMO's
+        speed along the heading, and a yaw rate of 0, for a car not seen in the step before)."""
         if traffic.ids == self._prev_ids:  # the usual case: the same cars as one step ago
             vel = (traffic.centres - self._prev_centres) / self.dt
             turn = traffic.headings - self._prev_headings
