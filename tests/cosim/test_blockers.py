@@ -219,3 +219,56 @@ def test_a_car_in_the_other_lane_is_no_conflict(tmp_path):
     runs = (still != still.shift()).cumsum()[still]
     longest = steps[still].groupby(runs)["t"].agg(lambda t: t.max() - t.min()).max()
     assert longest < 10.0  # it stood 15 s, waiting for car_1 to pass in the other lane
+
+
+# random:7036 as its run wrote it (code a1c9ef3): after making room in the free bay r0b1 the ego
+# drives out on a manoeuvre planned 0.15 m from the car in r0b3 (rung 1: 0.1 m margin); the
+# tracker's error of 0.1-0.2 m on it ended in a collision with that car at 71.1 s.
+TRACKED_INTO_A_PARKED_CAR = """name = "random_7036"
+timeout = 180.0
+[lot]
+rows = 2
+bays_per_row = 11
+bay_width = 2.56
+bay_length = 5.27
+aisle_width = 6.51
+bay_angle = 1.5707963267948966
+entrance = "west"
+exit = "west"
+[ego]
+start = { x = 3.5, y = 6.897499999999999, psi = 0.0 }
+goal_bay = "r0b5"
+[occupancy]
+bays = ["r0b3", "r0b4", "r0b6", "r0b7", "r0b9", "r1b4", "r1b5", "r1b6", "r1b8"]
+[[traffic]]
+id = "0"
+route = ["in", "a0e", "a0w", "out"]
+depart = 23.1
+speed = 2.77
+[[traffic]]
+id = "1"
+route = ["in", "a0e", "a0w", "out"]
+depart = 25.2
+speed = 3.77
+[[traffic]]
+id = "2"
+route = ["in", "a0e", "a0w", "out"]
+depart = 12.8
+speed = 1.75
+[[leaving]]
+bay = "r1b6"
+leave_time = 1.8
+route = ["a0w", "out"]
+"""
+
+
+def test_the_stopping_check_stands_the_car_before_a_parked_one(tmp_path):
+    path = tmp_path / "tracked.toml"
+    path.write_text(TRACKED_INTO_A_PARKED_CAR)
+    raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0, policy="smooth"))
+    assert raw.summary["outcome"] != "collision", raw.summary
+    assert raw.summary["min_clearance_m"] > 0.0
+    steps = RunResult.from_raw(raw).steps
+    guard = steps["reason"] == "guard"
+    assert guard.any()  # the check acted: without it the car hit r0b3's car
+    assert steps.loc[guard, "accel"].max() < 0.0  # and braked each time
