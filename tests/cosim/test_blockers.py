@@ -44,12 +44,13 @@ bays = ["r0b0", "r0b4", "r0b5", "r0b6", "r0b7", "r0b8", "r1b0", "r1b1", "r1b2", 
         "r1b5", "r1b7", "r1b8"]
 [[leaving]]
 bay = "r1b7"
-leave_time = 8.0
+leave_time = 9.0
 route = ["a0w", "out"]
 """
 # leave_time: the car comes out while the ego is on its way past it, so that each waits for the
-# other (7-10 s gives that; since forward manoeuvres are as fast as their clearance allows, at
-# 6 s the ego already waits where the car can drive past it, and no room needs making)
+# other (7 and 9-12 s give that; at 6 s the ego already waits where the car can drive past it,
+# and at 8 s, since a car driving straight is its rectangle in the conflict check, a1c9ef3, the
+# ego gets past the bay before the car is out: no room needs making either)
 
 
 def test_the_ego_makes_room_for_a_car_that_waits_for_it(tmp_path):
