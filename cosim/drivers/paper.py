@@ -268,17 +268,21 @@ class PaperDriver:
         sign = float(gear) if standing else math.copysign(1.0, s.v)
         reach = speed * dt + speed * speed / (2.0 * p.max_decel)  # [m]
         curvature = math.tan(s.steer) / p.wheelbase  # [1/m]
+        # no point of the body moves farther than reach * (1 + |curvature| * its distance from
+        # the rear axle): with every car beyond that (and the growth), nothing to check
+        corner = math.hypot(p.rear_to_front + GUARD_GROW, 0.5 * p.width + GUARD_GROW)  # [m]
+        if obs.clearance > reach * (1.0 + abs(curvature) * corner) + math.sqrt(2.0) * GUARD_GROW:
+            return False
+        off = p.rear_to_centre
         for d in (0.5 * reach, reach):
             turn = sign * d * curvature  # [rad]
             chord = sign * d if abs(turn) < 1e-9 else 2.0 * math.sin(0.5 * turn) / curvature
             heading = s.psi + 0.5 * turn
-            ahead = replace(
-                s, x=s.x + chord * math.cos(heading), y=s.y + chord * math.sin(heading),
-                psi=s.psi + turn,
-            )  # fmt: skip
-            centre = footprint(ahead, p).mean(axis=0, keepdims=True)
+            x, y = s.x + chord * math.cos(heading), s.y + chord * math.sin(heading)
+            psi = s.psi + turn
+            centre = np.array([[x + off * math.cos(psi), y + off * math.sin(psi)]])
             body = rectangles(
-                centre, np.array([ahead.psi]), np.array([p.length + 2.0 * GUARD_GROW]),
+                centre, np.array([psi]), np.array([p.length + 2.0 * GUARD_GROW]),
                 np.array([p.width + 2.0 * GUARD_GROW]),
             )[0]  # fmt: skip
             if overlaps(body, obs.others.rects).any():

@@ -146,10 +146,21 @@ route = ["a0w", "a0e", "out"]
 """
 
 
+def _run(tmp_path, text: str, policy: str):  # type: ignore[no-untyped-def]
+    """One real SUMO run of the scenario TOML ``text`` with ``policy``."""
+    path = tmp_path / "lot.toml"
+    path.write_text(text)
+    return run_scenario(load_scenario(str(path)), RunConfig(seed=0, policy=policy))
+
+
+def _longest(steps, mask) -> float:  # type: ignore[no-untyped-def]
+    """The longest stretch [s] of consecutive steps where ``mask`` holds."""
+    runs = (mask != mask.shift()).cumsum()[mask]
+    return float(steps[mask].groupby(runs)["t"].agg(lambda t: t.max() - t.min()).max())
+
+
 def test_a_make_room_manoeuvre_blocked_by_a_car_that_came_since_is_given_up(tmp_path):
-    path = tmp_path / "backed.toml"
-    path.write_text(BACKED_INTO_A_WAITING_CAR)
-    raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0, policy="smooth"))
+    raw = _run(tmp_path, BACKED_INTO_A_WAITING_CAR, "smooth")
     s = raw.summary
     assert s["outcome"] == "reached_goal", s
     assert s["made_way"] >= 2  # the blocked manoeuvre, then room made again from where it stood
@@ -157,9 +168,7 @@ def test_a_make_room_manoeuvre_blocked_by_a_car_that_came_since_is_given_up(tmp_
     steps = RunResult.from_raw(raw).steps
     # it stood no longer than TRAP_TIME (5 s) plus a control period with its rear to that car
     rear = steps["reason"] == "rear_close"
-    runs = (rear != rear.shift()).cumsum()[rear]
-    longest = steps[rear].groupby(runs)["t"].agg(lambda t: t.max() - t.min()).max()
-    assert rear.any() and longest <= 6.0  # braking, TRAP_TIME still, a control period
+    assert rear.any() and _longest(steps, rear) <= 6.0  # braking, TRAP_TIME still, a control period
 
 
 def test_making_way_counts_standing_still_on_the_way_to_the_pose():
@@ -211,15 +220,11 @@ route = ["a0e", "out"]
 
 
 def test_a_car_in_the_other_lane_is_no_conflict(tmp_path):
-    path = tmp_path / "oncoming.toml"
-    path.write_text(ONCOMING_IN_THE_OTHER_LANE)
-    raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0, policy="smooth"))
+    raw = _run(tmp_path, ONCOMING_IN_THE_OTHER_LANE, "smooth")
     assert raw.summary["outcome"] == "reached_goal", raw.summary
     steps = RunResult.from_raw(raw).steps
-    still = steps["v"].abs() < 0.05
-    runs = (still != still.shift()).cumsum()[still]
-    longest = steps[still].groupby(runs)["t"].agg(lambda t: t.max() - t.min()).max()
-    assert longest < 10.0  # it stood 15 s, waiting for car_1 to pass in the other lane
+    # it stood 15 s, waiting for car_1 to pass in the other lane
+    assert _longest(steps, steps["v"].abs() < 0.05) < 10.0
 
 
 # random:7036 as its run wrote it (code a1c9ef3): after making room in the free bay r0b1 the ego
@@ -264,9 +269,7 @@ route = ["a0w", "out"]
 
 
 def test_the_stopping_check_stands_the_car_before_a_parked_one(tmp_path):
-    path = tmp_path / "tracked.toml"
-    path.write_text(TRACKED_INTO_A_PARKED_CAR)
-    raw = run_scenario(load_scenario(str(path)), RunConfig(seed=0, policy="smooth"))
+    raw = _run(tmp_path, TRACKED_INTO_A_PARKED_CAR, "smooth")
     assert raw.summary["outcome"] != "collision", raw.summary
     assert raw.summary["min_clearance_m"] > 0.0
     steps = RunResult.from_raw(raw).steps
