@@ -258,7 +258,8 @@ class PaperDriver:
         """Whether the ego's body, grown by ``GUARD_GROW``, would touch another car's body as it
         brakes hard after one more control period at its speed (or, standing, the speed that
         ``accel`` [m/s^2] gives it in ``gear``) and steering angle, checked half-way and at the
-        end of that distance."""
+        end of that distance. A car nearer than ``GUARD_GROW`` already counts only where the body
+        would come nearer still: the ego may always move away from it."""
         s, p = obs.ego, self.params
         if not len(obs.others):
             return False
@@ -274,6 +275,9 @@ class PaperDriver:
         if obs.clearance > reach * (1.0 + abs(curvature) * corner) + math.sqrt(2.0) * GUARD_GROW:
             return False
         off = p.rear_to_centre
+        # a car nearer than the growth (the ego stopped there) blocks only a motion that comes
+        # nearer still: without this every route from there was stopped at once (random:5026)
+        now = polygon_distances(footprint(s, p), obs.others.rects)
         for d in (0.5 * reach, reach):
             turn = sign * d * curvature  # [rad]
             chord = sign * d if abs(turn) < 1e-9 else 2.0 * math.sin(0.5 * turn) / curvature
@@ -281,11 +285,14 @@ class PaperDriver:
             x, y = s.x + chord * math.cos(heading), s.y + chord * math.sin(heading)
             psi = s.psi + turn
             centre = np.array([[x + off * math.cos(psi), y + off * math.sin(psi)]])
-            body = rectangles(
-                centre, np.array([psi]), np.array([p.length + 2.0 * GUARD_GROW]),
-                np.array([p.width + 2.0 * GUARD_GROW]),
-            )[0]  # fmt: skip
-            if overlaps(body, obs.others.rects).any():
+            grown, body = rectangles(
+                np.repeat(centre, 2, axis=0), np.full(2, psi),
+                p.length + 2.0 * np.array([GUARD_GROW, 0.0]),
+                p.width + 2.0 * np.array([GUARD_GROW, 0.0]),
+            )  # fmt: skip
+            touch = overlaps(grown, obs.others.rects)
+            nearer = polygon_distances(body, obs.others.rects[touch]) < now[touch]
+            if nearer.any():
                 return True
         return False
 

@@ -276,3 +276,56 @@ def test_the_stopping_check_stands_the_car_before_a_parked_one(tmp_path):
     guard = steps["reason"] == "guard"
     assert guard.any()  # the check acted: without it the car hit r0b3's car
     assert steps.loc[guard, "accel"].max() < 0.0  # and braked each time
+
+
+# random:5026 as its run wrote it (code 3ab110d): backing out of the goal's aisle on a new route,
+# the ego closed in on car_1, which came along the aisle behind it at 3.7 m/s and yielded. The
+# stopping check stood the ego 0.02 m from that car, nearer than its own growth (0.02 m), so the
+# check then stopped every new route at once, even one driving away: 12 s still, then the stall.
+STOPPED_NEARER_THAN_THE_GROWTH = """name = "random_5026"
+timeout = 180.0
+[lot]
+rows = 5
+bays_per_row = 6
+bay_width = 2.78
+bay_length = 5.29
+aisle_width = 6.14
+bay_angle = 1.0471975511965976
+entrance = "east"
+exit = "east"
+[ego]
+start = { x = 45.68540498016591, y = 9.04127438601968, psi = 3.141592653589793 }
+goal_bay = "r4b5"
+[occupancy]
+bays = ["r0b0", "r0b2", "r0b3", "r0b4", "r0b5", "r1b2", "r1b3", "r1b4", "r1b5", "r2b0", "r2b1",
+        "r2b2", "r2b3", "r2b4", "r2b5", "r3b0", "r3b1", "r3b2", "r3b3", "r3b4", "r3b5", "r4b0",
+        "r4b1", "r4b2", "r4b3", "r4b4"]
+[[traffic]]
+id = "0"
+route = ["in", "a0w", "cw0n", "cw1n", "a2e", "out"]
+depart = 9.5
+speed = 2.65
+[[traffic]]
+id = "1"
+route = ["in", "ce0n", "ce1n", "a2w", "cw1s", "a1e", "ce1n", "out"]
+depart = 39.3
+speed = 3.7
+[[leaving]]
+bay = "r3b5"
+leave_time = 28.1
+route = ["a1w", "cw1n", "a2e", "out"]
+[[leaving]]
+bay = "r4b1"
+leave_time = 15.3
+route = ["a2e", "out"]
+"""
+
+
+def test_the_stopping_check_lets_the_car_move_away_from_a_car_it_stopped_at(tmp_path):
+    raw = _run(tmp_path, STOPPED_NEARER_THAN_THE_GROWTH, "smooth")
+    assert raw.summary["outcome"] == "reached_goal", raw.summary
+    assert raw.summary["min_clearance_m"] > 0.0
+    steps = RunResult.from_raw(raw).steps
+    guard = steps["reason"] == "guard"
+    assert guard.any()  # the check stood the car next to car_1
+    assert _longest(steps, guard) < 1.0  # and let the next route drive away
