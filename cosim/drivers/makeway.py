@@ -21,9 +21,11 @@ from cosim.world.geometry import overlaps
 from planner import CarShape, FootprintChecker
 
 # offsets of the candidate poses from the ego's own: along its axis [m], across it [m], and
-# turned [rad]; the search drives to the first reachable of the cheapest
+# turned [rad]; the search drives to the first reachable of the cheapest. Across, 0.5 m apart:
+# beside the way of a car in the other lane, a 6.1 m aisle leaves a band 0.4 m wide for the
+# ego's centre that 1 m steps missed (random:13089)
 ALONG = tuple(float(a) for a in np.arange(-10.0, 10.01, 1.0))
-ACROSS = tuple(float(a) for a in np.arange(-10.0, 10.01, 1.0))
+ACROSS = tuple(float(a) for a in np.arange(-10.0, 10.01, 0.5))
 TURN = (0.0, -0.4, 0.4, -0.8, 0.8, -1.2, 1.2, math.pi)
 CLEAR = 0.8  # [m] kept between the ego's rectangle there and the way the other car takes
 # (more than the world's yielding test keeps, with room for the tracking error)

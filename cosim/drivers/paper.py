@@ -52,9 +52,14 @@ from cosim.drivers.makeway import MakingWay
 from cosim.drivers.plan import Plan, car_shape, make_plan
 from cosim.drivers.refresh import FieldRefresher
 from cosim.world.adapter import rectangles
-from cosim.world.geometry import overlaps, path_progress, polygon_distances
+from cosim.world.geometry import (
+    overlaps,
+    path_progress,
+    polygon_distances,
+    polygon_segments_distance,
+)
 from cosim.world.observation import Context, Observation
-from cosim.world.sim import wrap
+from cosim.world.sim import polygon_edges, wrap
 from planner import FootprintChecker
 from planner.marks import arc_length
 
@@ -154,6 +159,13 @@ class PaperDriver:
         self._planned_around: frozenset[str] = frozenset()  # standing cars the route avoids
         self._rejoined = -math.inf  # [s] when the route was last joined again after avoiding
         self._guarded: object = None  # the route the stopping check stopped the car on
+        geometry = context.geometry  # the walls of the stopping check: outline and obstacles
+        self._walls = np.concatenate(
+            [
+                geometry.boundary_segments(),
+                polygon_edges([np.asarray(o) for o in geometry.obstacles]),
+            ]
+        )
         self.give_up: str | None = self.plan.failure
         self._clear_checker: FootprintChecker | None = None  # see _mark_clearance
         self._clear_for: object = None
@@ -255,14 +267,13 @@ class PaperDriver:
         return Action(cmd, record, gear=gear)
 
     def _would_hit(self, obs: Observation, gear: int, accel: float) -> bool:
-        """Whether the ego's body, grown by ``GUARD_GROW``, would touch another car's body as it
-        brakes hard after one more control period at its speed (or, standing, the speed that
-        ``accel`` [m/s^2] gives it in ``gear``) and steering angle, checked half-way and at the
-        end of that distance. A car nearer than ``GUARD_GROW`` already counts only where the body
-        would come nearer still: the ego may always move away from it."""
+        """Whether the ego's body, grown by ``GUARD_GROW``, would touch another car's body or a
+        wall (the lot's outline, its obstacle polygons) as it brakes hard after one more control
+        period at its speed (or, standing, the speed that ``accel`` [m/s^2] gives it in
+        ``gear``) and steering angle, checked half-way and at the end of that distance. A car or
+        wall nearer than ``GUARD_GROW`` already counts only where the body would come nearer
+        still: the ego may always move away from it."""
         s, p = obs.ego, self.params
-        if not len(obs.others):
-            return False
         dt = self.config.control_period
         standing = abs(s.v) <= STOP_SPEED
         speed = max(abs(s.v), abs(accel) * dt) if standing else abs(s.v)  # [m/s]
@@ -270,14 +281,19 @@ class PaperDriver:
         reach = speed * dt + speed * speed / (2.0 * p.max_decel)  # [m]
         curvature = math.tan(s.steer) / p.wheelbase  # [1/m]
         # no point of the body moves farther than reach * (1 + |curvature| * its distance from
-        # the rear axle): with every car beyond that (and the growth), nothing to check
+        # the rear axle): with everything beyond that (and the growth), nothing to check
         corner = math.hypot(p.rear_to_front + GUARD_GROW, 0.5 * p.width + GUARD_GROW)  # [m]
-        if obs.clearance > reach * (1.0 + abs(curvature) * corner) + math.sqrt(2.0) * GUARD_GROW:
+        limit = reach * (1.0 + abs(curvature) * corner) + math.sqrt(2.0) * GUARD_GROW  # [m]
+        cars = len(obs.others) > 0 and obs.clearance <= limit
+        walls = len(self._walls) > 0 and obs.boundary_clearance <= limit
+        if not (cars or walls):
             return False
         off = p.rear_to_centre
-        # a car nearer than the growth (the ego stopped there) blocks only a motion that comes
+        # what is nearer than the growth (the ego stopped there) blocks only a motion that comes
         # nearer still: without this every route from there was stopped at once (random:5026)
-        now = polygon_distances(footprint(s, p), obs.others.rects)
+        here = footprint(s, p)
+        near_cars = polygon_distances(here, obs.others.rects) if cars else np.zeros(0)
+        near_wall = polygon_segments_distance(here, self._walls) if walls else math.inf
         for d in (0.5 * reach, reach):
             turn = sign * d * curvature  # [rad]
             chord = sign * d if abs(turn) < 1e-9 else 2.0 * math.sin(0.5 * turn) / curvature
@@ -290,10 +306,14 @@ class PaperDriver:
                 p.length + 2.0 * np.array([GUARD_GROW, 0.0]),
                 p.width + 2.0 * np.array([GUARD_GROW, 0.0]),
             )  # fmt: skip
-            touch = overlaps(grown, obs.others.rects)
-            nearer = polygon_distances(body, obs.others.rects[touch]) < now[touch]
-            if nearer.any():
-                return True
+            if cars:
+                touch = overlaps(grown, obs.others.rects)
+                if (polygon_distances(body, obs.others.rects[touch]) < near_cars[touch]).any():
+                    return True
+            if walls:
+                to_wall = polygon_segments_distance(body, self._walls)
+                if to_wall < GUARD_GROW and to_wall < near_wall:
+                    return True
         return False
 
     def _manoeuvre_cap(self, obs: Observation, mark_index: int) -> float:
@@ -547,21 +567,33 @@ class PaperDriver:
     def _make_way(self, obs: Observation) -> bool:
         """Make room for the cars waiting for the ego (see :mod:`cosim.drivers.makeway`): a
         manoeuvre to a pose out of their way, clear of the cars standing near; False where the
-        world says none waits, or no such pose is reached."""
+        world says none waits, or no such pose is reached.
+
+        Where no pose is out of every waiting car's way, room is made for the waiting cars that
+        stand across the route ahead alone: in ``random:13089`` a car held behind the ego needs
+        the whole lane the ego stands in, while the two that pulled out ahead of it need only
+        the other lane and a metre behind one of them. They drive off, and the route is free."""
         if not obs.yielding or self.make_ways >= MAX_MAKE_WAYS:
             return False
         s = obs.ego
         t_p = time.perf_counter()
-        keep_out = np.concatenate(list(obs.yielding.values()))
         near = self._standing_near(obs)
-        ok = self._plan.make_way((s.x, s.y, s.psi), keep_out, self._grown(obs, near))
+        grown = self._grown(obs, near)
+        ahead = [c for c in obs.yielding if c in self._blockers]
+        choices = [list(obs.yielding)] + ([ahead] if 0 < len(ahead) < len(obs.yielding) else [])
+        ok, cars = False, choices[0]
+        for cars in choices:
+            keep_out = np.concatenate([obs.yielding[c] for c in cars])
+            ok = self._plan.make_way((s.x, s.y, s.psi), keep_out, grown)
+            if ok:
+                break
         spent = time.perf_counter() - t_p
         self.timers["planner"] += spent
         self.timers["controllers"] -= spent
         if ok:
             self._planned_around = _ids(obs, near)
             self.make_ways += 1
-            self._making_way = MakingWay(frozenset(obs.yielding))
+            self._making_way = MakingWay(frozenset(cars))
             self._progress = 0
             self.tracker.reset()
             self.supervisor.reset()

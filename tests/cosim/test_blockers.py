@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from cosim import RunConfig, run_scenario
+from cosim.drivers import makeway
 from cosim.drivers.makeway import MakingWay
 from cosim.runs.result import RunResult
 from sumo_net import load_scenario
@@ -146,6 +147,10 @@ route = ["a0w", "a0e", "out"]
 """
 
 
+# the make-room candidate poses 1 m apart across, as when the runs below were written (fd7bca4)
+OLD_ACROSS = tuple(float(a) for a in np.arange(-10.0, 10.01, 1.0))
+
+
 def _run(tmp_path, text: str, policy: str):  # type: ignore[no-untyped-def]
     """One real SUMO run of the scenario TOML ``text`` with ``policy``."""
     path = tmp_path / "lot.toml"
@@ -159,7 +164,10 @@ def _longest(steps, mask) -> float:  # type: ignore[no-untyped-def]
     return float(steps[mask].groupby(runs)["t"].agg(lambda t: t.max() - t.min()).max())
 
 
-def test_a_make_room_manoeuvre_blocked_by_a_car_that_came_since_is_given_up(tmp_path):
+def test_a_make_room_manoeuvre_blocked_by_a_car_that_came_since_is_given_up(tmp_path, monkeypatch):
+    # the candidate poses 1 m apart across, as when this run was written: with 0.5 m the ego
+    # makes room elsewhere and is never blocked (it reaches the goal either way, see below)
+    monkeypatch.setattr(makeway, "ACROSS", OLD_ACROSS)
     raw = _run(tmp_path, BACKED_INTO_A_WAITING_CAR, "smooth")
     s = raw.summary
     assert s["outcome"] == "reached_goal", s
@@ -169,6 +177,13 @@ def test_a_make_room_manoeuvre_blocked_by_a_car_that_came_since_is_given_up(tmp_
     # it stood no longer than TRAP_TIME (5 s) plus a control period with its rear to that car
     rear = steps["reason"] == "rear_close"
     assert rear.any() and _longest(steps, rear) <= 6.0  # braking, TRAP_TIME still, a control period
+
+
+def test_the_lot_of_the_blocked_make_room_manoeuvre_with_todays_candidate_poses(tmp_path):
+    raw = _run(tmp_path, BACKED_INTO_A_WAITING_CAR, "smooth")
+    assert raw.summary["outcome"] == "reached_goal", raw.summary
+    assert raw.summary["made_way"] >= 1
+    assert raw.summary["min_clearance_m"] > 0.0
 
 
 def test_making_way_counts_standing_still_on_the_way_to_the_pose():
@@ -268,14 +283,13 @@ route = ["a0w", "out"]
 """
 
 
-def test_the_stopping_check_stands_the_car_before_a_parked_one(tmp_path):
+def test_the_lot_where_the_tracker_took_the_car_into_a_parked_one(tmp_path):
+    # since the make-room poses 0.5 m apart across the ego makes
+    # room elsewhere and reaches the goal; before, the stopping check (now tested on its own in
+    # test_stopping_check.py) turned the collision into a stall
     raw = _run(tmp_path, TRACKED_INTO_A_PARKED_CAR, "smooth")
-    assert raw.summary["outcome"] != "collision", raw.summary
+    assert raw.summary["outcome"] == "reached_goal", raw.summary
     assert raw.summary["min_clearance_m"] > 0.0
-    steps = RunResult.from_raw(raw).steps
-    guard = steps["reason"] == "guard"
-    assert guard.any()  # the check acted: without it the car hit r0b3's car
-    assert steps.loc[guard, "accel"].max() < 0.0  # and braked each time
 
 
 # random:5026 as its run wrote it (code 3ab110d): backing out of the goal's aisle on a new route,
@@ -321,11 +335,67 @@ route = ["a2e", "out"]
 """
 
 
-def test_the_stopping_check_lets_the_car_move_away_from_a_car_it_stopped_at(tmp_path):
+def test_the_stopping_check_stands_the_car_before_the_lots_edge(tmp_path):
+    # fd7bca4 let the car drive away from car_1; since the make-room poses 0.5 m apart across
+    # it no longer gets there: a forward manoeuvre swings the wheels from one lock to the other
+    # at 1.6 m/s, the tracker runs 0.4 m wide of the route, and the car drove into the lot's
+    # edge. The check now watches the walls too and stands it 0.04 m short. From there no route
+    # is found (the planner's smallest margin, 0.05 m, reaches off its grid), so the run ends
+    # as no_path: what is left of this lot is that, not a collision.
     raw = _run(tmp_path, STOPPED_NEARER_THAN_THE_GROWTH, "smooth")
-    assert raw.summary["outcome"] == "reached_goal", raw.summary
-    assert raw.summary["min_clearance_m"] > 0.0
+    assert raw.summary["outcome"] != "collision", raw.summary
+    assert raw.summary["min_boundary_clearance_m"] > 0.0
     steps = RunResult.from_raw(raw).steps
     guard = steps["reason"] == "guard"
-    assert guard.any()  # the check stood the car next to car_1
-    assert _longest(steps, guard) < 1.0  # and let the next route drive away
+    assert guard.any()
+    assert steps.loc[guard, "boundary_clearance"].min() < 0.1  # it stood for the wall
+
+
+# random:13089 as its run wrote it (code fd7bca4): two cars pulled out ahead of the ego, side by
+# side across the aisle; one waits to back out the last metre into the ego's front, the other is
+# held because the ego's body reaches 0.5 m into its lane, and car_0 is held behind the ego. No
+# pose was out of all three ways, the gap between the two is too narrow to plan through: the ego
+# stood 15 s and the run stalled.
+HEMMED_IN_BY_THREE_WAITING_CARS = """name = "random_13089"
+timeout = 180.0
+[lot]
+rows = 2
+bays_per_row = 11
+bay_width = 2.6
+bay_length = 4.94
+aisle_width = 6.1
+bay_angle = 1.5707963267948966
+entrance = "west"
+exit = "west"
+[ego]
+start = { x = 3.5, y = 6.465, psi = 0.0 }
+goal_bay = "r1b9"
+[occupancy]
+bays = ["r0b0", "r0b1", "r0b2", "r0b3", "r0b5", "r0b6", "r0b7", "r0b8", "r0b9", "r1b0", "r1b1",
+        "r1b3", "r1b5", "r1b6", "r1b7", "r1b8", "r1b10"]
+[[traffic]]
+id = "0"
+route = ["in", "a0e", "a0w", "out"]
+depart = 13.0
+speed = 1.93
+[[traffic]]
+id = "1"
+route = ["in", "a0e", "a0w", "out"]
+depart = 30.3
+speed = 1.75
+[[leaving]]
+bay = "r0b1"
+leave_time = 12.1
+route = ["a0e", "a0w", "out"]
+[[leaving]]
+bay = "r1b0"
+leave_time = 3.2
+route = ["a0w", "out"]
+"""
+
+
+def test_the_ego_makes_room_for_the_waiting_cars_ahead_when_it_cannot_for_all(tmp_path):
+    raw = _run(tmp_path, HEMMED_IN_BY_THREE_WAITING_CARS, "smooth")
+    assert raw.summary["outcome"] == "reached_goal", raw.summary
+    assert raw.summary["made_way"] >= 2  # for the first car out, then for the two ahead
+    assert raw.summary["min_clearance_m"] > 0.0
