@@ -59,8 +59,9 @@ from cosim.world.geometry import (
     polygon_segments_distance,
 )
 from cosim.world.observation import Context, Observation
-from cosim.world.sim import polygon_edges, wrap
+from cosim.world.sim import wall_segments, wrap
 from planner import FootprintChecker
+from planner.hybrid_astar import arc
 from planner.marks import arc_length
 
 MARK_AT_CAR = 1.5  # [m] a mark this close counts as in reach whatever its bearing
@@ -159,13 +160,8 @@ class PaperDriver:
         self._planned_around: frozenset[str] = frozenset()  # standing cars the route avoids
         self._rejoined = -math.inf  # [s] when the route was last joined again after avoiding
         self._guarded: object = None  # the route the stopping check stopped the car on
-        geometry = context.geometry  # the walls of the stopping check: outline and obstacles
-        self._walls = np.concatenate(
-            [
-                geometry.boundary_segments(),
-                polygon_edges([np.asarray(o) for o in geometry.obstacles]),
-            ]
-        )
+        self._walls = wall_segments(context.geometry)  # those of the stopping check
+        self._car = car_shape(config)  # its body
         self.give_up: str | None = self.plan.failure
         self._clear_checker: FootprintChecker | None = None  # see _mark_clearance
         self._clear_for: object = None
@@ -288,24 +284,14 @@ class PaperDriver:
         walls = len(self._walls) > 0 and obs.boundary_clearance <= limit
         if not (cars or walls):
             return False
-        off = p.rear_to_centre
         # what is nearer than the growth (the ego stopped there) blocks only a motion that comes
         # nearer still: without this every route from there was stopped at once (random:5026)
         here = footprint(s, p)
         near_cars = polygon_distances(here, obs.others.rects) if cars else np.zeros(0)
         near_wall = polygon_segments_distance(here, self._walls) if walls else math.inf
         for d in (0.5 * reach, reach):
-            turn = sign * d * curvature  # [rad]
-            chord = sign * d if abs(turn) < 1e-9 else 2.0 * math.sin(0.5 * turn) / curvature
-            heading = s.psi + 0.5 * turn
-            x, y = s.x + chord * math.cos(heading), s.y + chord * math.sin(heading)
-            psi = s.psi + turn
-            centre = np.array([[x + off * math.cos(psi), y + off * math.sin(psi)]])
-            grown, body = rectangles(
-                np.repeat(centre, 2, axis=0), np.full(2, psi),
-                p.length + 2.0 * np.array([GUARD_GROW, 0.0]),
-                p.width + 2.0 * np.array([GUARD_GROW, 0.0]),
-            )  # fmt: skip
+            pose = arc(s.x, s.y, s.psi, curvature, sign * d)
+            grown, body = self._car.rectangle(pose, grow=GUARD_GROW), self._car.rectangle(pose)
             if cars:
                 touch = overlaps(grown, obs.others.rects)
                 if (polygon_distances(body, obs.others.rects[touch]) < near_cars[touch]).any():

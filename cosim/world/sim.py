@@ -35,7 +35,7 @@ from cosim.world.geometry import (
 from cosim.world.observation import Context, Events, Observation, OtherCars
 from cosim.world.pullout import PullOut
 from cosim.world.traffic import VelocityEstimator, Yielding
-from sumo_net import BuiltScenario, Scenario, build
+from sumo_net import BuiltScenario, LotGeometry, Scenario, build
 
 EGO_BODY = (4.5, 1.8)  # [m] length, width the pull-out script keeps clear of (a parked car)
 
@@ -179,7 +179,7 @@ class ParkingSim:
         # to our collision check, like the outline
         self._obstacles = [np.asarray(o, dtype=float) for o in geometry.obstacles]
         self._obstacle_segments = polygon_edges(self._obstacles)
-        self._wall_segments = np.concatenate([self._boundary_segments, self._obstacle_segments])
+        self._wall_segments = wall_segments(geometry)
         self._goal_tol = goal_tolerances(cfg, scenario)
         # the goal check looks at the body centre: a goal pose's centre and heading
         off = cfg.vehicle.rear_to_centre
@@ -349,6 +349,14 @@ def goal_tolerances(config: RunConfig, scenario: Scenario) -> tuple[float, float
     if scenario.goal is not None:
         return config.pose_goal_position_tol, config.pose_goal_heading_tol
     return config.goal_position_tol, config.goal_heading_tol
+
+
+def wall_segments(geometry: LotGeometry) -> np.ndarray:
+    """The walls (s, 2, 2) of a lot: its outline's edges, then its obstacle polygons' (what the
+    sonar scans and the collision check tests besides the cars)."""
+    obstacles = [np.asarray(o, dtype=float) for o in geometry.obstacles]
+    boundary = np.asarray(geometry.boundary_segments(), dtype=float)
+    return np.concatenate([boundary, polygon_edges(obstacles)])
 
 
 def polygon_edges(polygons: list[np.ndarray]) -> np.ndarray:

@@ -115,47 +115,18 @@ def test_the_refreshed_field_routes_round_a_van_with_no_avoider():
 # random:164 as its run wrote it: the ego waits for r1b2's car pulling out ahead and backs up to
 # make room; r1b7's car, pulling out behind while the pose was chosen, stops behind the reversing
 # ego and waits for it. The ego stood there with its rear sonar at 0.12 m until the timeout.
-BACKED_INTO_A_WAITING_CAR = """name = "random_164"
-timeout = 180.0
-[lot]
-rows = 2
-bays_per_row = 10
-bay_width = 2.55
-bay_length = 5.0
-aisle_width = 6.26
-bay_angle = 1.5707963267948966
-entrance = "east"
-exit = "east"
-[ego]
-start = { x = 49.52, y = 9.695, psi = 3.141592653589793 }
-goal_bay = "r1b0"
-[occupancy]
-bays = ["r0b1", "r0b2", "r0b5", "r0b6", "r1b2", "r1b6", "r1b7"]
-[[traffic]]
-id = "0"
-route = ["in", "a0w", "a0e", "out"]
-depart = 38.6
-speed = 2.34
-[[leaving]]
-bay = "r1b2"
-leave_time = 14.5
-route = ["a0w", "a0e", "out"]
-[[leaving]]
-bay = "r1b7"
-leave_time = 15.1
-route = ["a0w", "a0e", "out"]
-"""
+BACKED_INTO_A_WAITING_CAR = "random_164"
 
 
+# lots as the runs of random:SEED wrote them (scenario.toml), for the tests below
+LOTS = Path(__file__).resolve().parent / "lots"
 # the make-room candidate poses 1 m apart across, as when the runs below were written (fd7bca4)
 OLD_ACROSS = tuple(float(a) for a in np.arange(-10.0, 10.01, 1.0))
 
 
-def _run(tmp_path, text: str, policy: str):  # type: ignore[no-untyped-def]
-    """One real SUMO run of the scenario TOML ``text`` with ``policy``."""
-    path = tmp_path / "lot.toml"
-    path.write_text(text)
-    return run_scenario(load_scenario(str(path)), RunConfig(seed=0, policy=policy))
+def _run(lot: str, policy: str):  # type: ignore[no-untyped-def]
+    """One real SUMO run of the lot ``lot`` (a file in ``LOTS``) with ``policy``."""
+    return run_scenario(load_scenario(str(LOTS / f"{lot}.toml")), RunConfig(seed=0, policy=policy))
 
 
 def _longest(steps, mask) -> float:  # type: ignore[no-untyped-def]
@@ -164,11 +135,11 @@ def _longest(steps, mask) -> float:  # type: ignore[no-untyped-def]
     return float(steps[mask].groupby(runs)["t"].agg(lambda t: t.max() - t.min()).max())
 
 
-def test_a_make_room_manoeuvre_blocked_by_a_car_that_came_since_is_given_up(tmp_path, monkeypatch):
+def test_a_make_room_manoeuvre_blocked_by_a_car_that_came_since_is_given_up(monkeypatch):
     # the candidate poses 1 m apart across, as when this run was written: with 0.5 m the ego
     # makes room elsewhere and is never blocked (it reaches the goal either way, see below)
     monkeypatch.setattr(makeway, "ACROSS", OLD_ACROSS)
-    raw = _run(tmp_path, BACKED_INTO_A_WAITING_CAR, "smooth")
+    raw = _run(BACKED_INTO_A_WAITING_CAR, "smooth")
     s = raw.summary
     assert s["outcome"] == "reached_goal", s
     assert s["made_way"] >= 2  # the blocked manoeuvre, then room made again from where it stood
@@ -179,8 +150,8 @@ def test_a_make_room_manoeuvre_blocked_by_a_car_that_came_since_is_given_up(tmp_
     assert rear.any() and _longest(steps, rear) <= 6.0  # braking, TRAP_TIME still, a control period
 
 
-def test_the_lot_of_the_blocked_make_room_manoeuvre_with_todays_candidate_poses(tmp_path):
-    raw = _run(tmp_path, BACKED_INTO_A_WAITING_CAR, "smooth")
+def test_the_lot_of_the_blocked_make_room_manoeuvre_with_todays_candidate_poses():
+    raw = _run(BACKED_INTO_A_WAITING_CAR, "smooth")
     assert raw.summary["outcome"] == "reached_goal", raw.summary
     assert raw.summary["made_way"] >= 1
     assert raw.summary["min_clearance_m"] > 0.0
@@ -200,42 +171,11 @@ def test_making_way_counts_standing_still_on_the_way_to_the_pose():
 # pulling out; from a new route the ego would back up, while car_1 drives toward it in the
 # aisle's other lane, 3.6 m to its side. That car's bounding circle (2.47 m) reached the path:
 # a conflict for its whole approach, 15 s standing still, and the run stalled.
-ONCOMING_IN_THE_OTHER_LANE = """name = "random_11088"
-timeout = 180.0
-[lot]
-rows = 2
-bays_per_row = 12
-bay_width = 2.51
-bay_length = 5.15
-aisle_width = 7.28
-bay_angle = 1.0471975511965976
-entrance = "east"
-exit = "east"
-[ego]
-start = { x = 63.414580215983065, y = 11.17503082948986, psi = 3.141592653589793 }
-goal_bay = "r0b4"
-[occupancy]
-bays = ["r0b1", "r0b3", "r0b5", "r0b6", "r0b8", "r0b9", "r0b10", "r0b11", "r1b0", "r1b1",
-        "r1b4", "r1b5", "r1b6", "r1b7", "r1b8", "r1b9", "r1b11"]
-[[traffic]]
-id = "0"
-route = ["in", "a0w", "a0e", "out"]
-depart = 38.7
-speed = 2.53
-[[traffic]]
-id = "1"
-route = ["in", "a0w", "a0e", "out"]
-depart = 11.4
-speed = 2.03
-[[leaving]]
-bay = "r0b6"
-leave_time = 15.4
-route = ["a0e", "out"]
-"""
+ONCOMING_IN_THE_OTHER_LANE = "random_11088"
 
 
-def test_a_car_in_the_other_lane_is_no_conflict(tmp_path):
-    raw = _run(tmp_path, ONCOMING_IN_THE_OTHER_LANE, "smooth")
+def test_a_car_in_the_other_lane_is_no_conflict():
+    raw = _run(ONCOMING_IN_THE_OTHER_LANE, "smooth")
     assert raw.summary["outcome"] == "reached_goal", raw.summary
     steps = RunResult.from_raw(raw).steps
     # it stood 15 s, waiting for car_1 to pass in the other lane
@@ -245,49 +185,14 @@ def test_a_car_in_the_other_lane_is_no_conflict(tmp_path):
 # random:7036 as its run wrote it (code a1c9ef3): after making room in the free bay r0b1 the ego
 # drives out on a manoeuvre planned 0.15 m from the car in r0b3 (rung 1: 0.1 m margin); the
 # tracker's error of 0.1-0.2 m on it ended in a collision with that car at 71.1 s.
-TRACKED_INTO_A_PARKED_CAR = """name = "random_7036"
-timeout = 180.0
-[lot]
-rows = 2
-bays_per_row = 11
-bay_width = 2.56
-bay_length = 5.27
-aisle_width = 6.51
-bay_angle = 1.5707963267948966
-entrance = "west"
-exit = "west"
-[ego]
-start = { x = 3.5, y = 6.897499999999999, psi = 0.0 }
-goal_bay = "r0b5"
-[occupancy]
-bays = ["r0b3", "r0b4", "r0b6", "r0b7", "r0b9", "r1b4", "r1b5", "r1b6", "r1b8"]
-[[traffic]]
-id = "0"
-route = ["in", "a0e", "a0w", "out"]
-depart = 23.1
-speed = 2.77
-[[traffic]]
-id = "1"
-route = ["in", "a0e", "a0w", "out"]
-depart = 25.2
-speed = 3.77
-[[traffic]]
-id = "2"
-route = ["in", "a0e", "a0w", "out"]
-depart = 12.8
-speed = 1.75
-[[leaving]]
-bay = "r1b6"
-leave_time = 1.8
-route = ["a0w", "out"]
-"""
+TRACKED_INTO_A_PARKED_CAR = "random_7036"
 
 
-def test_the_lot_where_the_tracker_took_the_car_into_a_parked_one(tmp_path):
+def test_the_lot_where_the_tracker_took_the_car_into_a_parked_one():
     # since the make-room poses 0.5 m apart across the ego makes
     # room elsewhere and reaches the goal; before, the stopping check (now tested on its own in
     # test_stopping_check.py) turned the collision into a stall
-    raw = _run(tmp_path, TRACKED_INTO_A_PARKED_CAR, "smooth")
+    raw = _run(TRACKED_INTO_A_PARKED_CAR, "smooth")
     assert raw.summary["outcome"] == "reached_goal", raw.summary
     assert raw.summary["min_clearance_m"] > 0.0
 
@@ -296,53 +201,17 @@ def test_the_lot_where_the_tracker_took_the_car_into_a_parked_one(tmp_path):
 # the ego closed in on car_1, which came along the aisle behind it at 3.7 m/s and yielded. The
 # stopping check stood the ego 0.02 m from that car, nearer than its own growth (0.02 m), so the
 # check then stopped every new route at once, even one driving away: 12 s still, then the stall.
-STOPPED_NEARER_THAN_THE_GROWTH = """name = "random_5026"
-timeout = 180.0
-[lot]
-rows = 5
-bays_per_row = 6
-bay_width = 2.78
-bay_length = 5.29
-aisle_width = 6.14
-bay_angle = 1.0471975511965976
-entrance = "east"
-exit = "east"
-[ego]
-start = { x = 45.68540498016591, y = 9.04127438601968, psi = 3.141592653589793 }
-goal_bay = "r4b5"
-[occupancy]
-bays = ["r0b0", "r0b2", "r0b3", "r0b4", "r0b5", "r1b2", "r1b3", "r1b4", "r1b5", "r2b0", "r2b1",
-        "r2b2", "r2b3", "r2b4", "r2b5", "r3b0", "r3b1", "r3b2", "r3b3", "r3b4", "r3b5", "r4b0",
-        "r4b1", "r4b2", "r4b3", "r4b4"]
-[[traffic]]
-id = "0"
-route = ["in", "a0w", "cw0n", "cw1n", "a2e", "out"]
-depart = 9.5
-speed = 2.65
-[[traffic]]
-id = "1"
-route = ["in", "ce0n", "ce1n", "a2w", "cw1s", "a1e", "ce1n", "out"]
-depart = 39.3
-speed = 3.7
-[[leaving]]
-bay = "r3b5"
-leave_time = 28.1
-route = ["a1w", "cw1n", "a2e", "out"]
-[[leaving]]
-bay = "r4b1"
-leave_time = 15.3
-route = ["a2e", "out"]
-"""
+STOPPED_NEARER_THAN_THE_GROWTH = "random_5026"
 
 
-def test_the_stopping_check_stands_the_car_before_the_lots_edge(tmp_path):
+def test_the_stopping_check_stands_the_car_before_the_lots_edge():
     # fd7bca4 let the car drive away from car_1; since the make-room poses 0.5 m apart across
     # it no longer gets there: a forward manoeuvre swings the wheels from one lock to the other
     # at 1.6 m/s, the tracker runs 0.4 m wide of the route, and the car drove into the lot's
     # edge. The check now watches the walls too and stands it 0.04 m short. From there no route
     # is found (the planner's smallest margin, 0.05 m, reaches off its grid), so the run ends
     # as no_path: what is left of this lot is that, not a collision.
-    raw = _run(tmp_path, STOPPED_NEARER_THAN_THE_GROWTH, "smooth")
+    raw = _run(STOPPED_NEARER_THAN_THE_GROWTH, "smooth")
     assert raw.summary["outcome"] != "collision", raw.summary
     assert raw.summary["min_boundary_clearance_m"] > 0.0
     steps = RunResult.from_raw(raw).steps
@@ -356,46 +225,11 @@ def test_the_stopping_check_stands_the_car_before_the_lots_edge(tmp_path):
 # held because the ego's body reaches 0.5 m into its lane, and car_0 is held behind the ego. No
 # pose was out of all three ways, the gap between the two is too narrow to plan through: the ego
 # stood 15 s and the run stalled.
-HEMMED_IN_BY_THREE_WAITING_CARS = """name = "random_13089"
-timeout = 180.0
-[lot]
-rows = 2
-bays_per_row = 11
-bay_width = 2.6
-bay_length = 4.94
-aisle_width = 6.1
-bay_angle = 1.5707963267948966
-entrance = "west"
-exit = "west"
-[ego]
-start = { x = 3.5, y = 6.465, psi = 0.0 }
-goal_bay = "r1b9"
-[occupancy]
-bays = ["r0b0", "r0b1", "r0b2", "r0b3", "r0b5", "r0b6", "r0b7", "r0b8", "r0b9", "r1b0", "r1b1",
-        "r1b3", "r1b5", "r1b6", "r1b7", "r1b8", "r1b10"]
-[[traffic]]
-id = "0"
-route = ["in", "a0e", "a0w", "out"]
-depart = 13.0
-speed = 1.93
-[[traffic]]
-id = "1"
-route = ["in", "a0e", "a0w", "out"]
-depart = 30.3
-speed = 1.75
-[[leaving]]
-bay = "r0b1"
-leave_time = 12.1
-route = ["a0e", "a0w", "out"]
-[[leaving]]
-bay = "r1b0"
-leave_time = 3.2
-route = ["a0w", "out"]
-"""
+HEMMED_IN_BY_THREE_WAITING_CARS = "random_13089"
 
 
-def test_the_ego_makes_room_for_the_waiting_cars_ahead_when_it_cannot_for_all(tmp_path):
-    raw = _run(tmp_path, HEMMED_IN_BY_THREE_WAITING_CARS, "smooth")
+def test_the_ego_makes_room_for_the_waiting_cars_ahead_when_it_cannot_for_all():
+    raw = _run(HEMMED_IN_BY_THREE_WAITING_CARS, "smooth")
     assert raw.summary["outcome"] == "reached_goal", raw.summary
     assert raw.summary["made_way"] >= 2  # for the first car out, then for the two ahead
     assert raw.summary["min_clearance_m"] > 0.0

@@ -7,23 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim import ParkingSim, RunConfig
 from cosim.drivers import paper as P
-from cosim.drivers.paper import PaperDriver
-from sumo_net import builtin_scenario
 from tests.cosim.test_refresh_policy import _with_car
 
 pytestmark = pytest.mark.sumo
-
-
-@pytest.fixture(scope="module")
-def e1_driver():
-    config = RunConfig(seed=0)
-    with ParkingSim(builtin_scenario("e1"), config) as sim:
-        obs = sim.reset(seed=0)
-        driver = PaperDriver()
-        driver.reset(sim.context)
-    return config, driver, obs
 
 
 def test_the_manoeuvre_cap_follows_the_clearance_ahead(e1_driver):

@@ -11,24 +11,11 @@ import numpy as np
 import pytest
 
 from control import VehicleState, footprint
-from cosim import ParkingSim, RunConfig
 from cosim.drivers import paper as P
-from cosim.drivers.paper import PaperDriver
 from cosim.world.geometry import polygon_distances, polygon_segments_distance
-from sumo_net import builtin_scenario
 from tests.cosim.test_refresh_policy import _with_car
 
 pytestmark = pytest.mark.sumo
-
-
-@pytest.fixture(scope="module")
-def e1_driver():
-    config = RunConfig(seed=0)
-    with ParkingSim(builtin_scenario("e1"), config) as sim:
-        obs = sim.reset(seed=0)
-        driver = PaperDriver()
-        driver.reset(sim.context)
-    return driver, obs
 
 
 def _at(driver, obs, ego: VehicleState, car_at: tuple[float, float, float] | None):  # type: ignore[no-untyped-def]
@@ -52,7 +39,7 @@ def _ahead(driver, ego: VehicleState, gap: float) -> tuple[float, float, float]:
 
 
 def test_a_car_just_ahead_stops_the_ego_and_one_farther_away_does_not(e1_driver):
-    driver, obs = e1_driver
+    _, driver, obs = e1_driver
     s = obs.ego
     ego = VehicleState(s.x, s.y, s.psi, v=1.0, steer=0.0)  # 1 m/s: 0.27 m to stand still
     assert driver._would_hit(_at(driver, obs, ego, _ahead(driver, ego, 0.15)), 1, 0.0)
@@ -63,7 +50,7 @@ def test_a_car_just_ahead_stops_the_ego_and_one_farther_away_does_not(e1_driver)
 
 
 def test_a_car_nearer_than_the_growth_blocks_only_a_motion_towards_it(e1_driver):
-    driver, obs = e1_driver
+    _, driver, obs = e1_driver
     s = obs.ego
     ego = VehicleState(s.x, s.y, s.psi, v=0.0, steer=0.0)
     gap = 0.5 * P.GUARD_GROW  # it stopped there
@@ -74,7 +61,7 @@ def test_a_car_nearer_than_the_growth_blocks_only_a_motion_towards_it(e1_driver)
 
 
 def test_a_wall_ahead_stops_the_ego_and_it_may_back_away(e1_driver):
-    driver, obs = e1_driver
+    _, driver, obs = e1_driver
     walls = driver._walls
     # the ego facing the outline's longest edge, square to it, its front bumper 0.1 m from it
     k = int(np.argmax(np.hypot(*(walls[:, 1] - walls[:, 0]).T)))
