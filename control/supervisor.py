@@ -61,7 +61,7 @@ REASONS = (
     "blend_out",  # smooth: blending FC -> NN
     "rear_close",  # reversing: a rear sonar range below reverse_stop_range, stop
     "wait",  # reversing / at a cusp (smooth): stopped until the conflict / rear range has cleared
-    "guard",  # the driver (not the supervisor): a car within the stopping distance, brake
+    "guard",  # the driver (not the supervisor): a car or wall within the stopping distance, brake
 )
 _EPS = 1e-9  # [s] tolerance for dwell comparisons of accumulated float times
 
