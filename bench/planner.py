@@ -11,8 +11,9 @@ direct solve. Slow methods are skipped where their predicted time exceeds --limi
 Tables of the field-follows-traffic issue (any of these flags runs only the tables named):
 
 - ``--dense``: dense lots (70 % and 90 % of bays taken, ``--dense-size``, default 1000x600): the
-  default (banded peeling, one compiled call per region), the same on one thread, against the
-  banded default before it
+  default (banded peeling, one compiled call per region, its V-cycle in float32), the same on
+  one thread and with the V-cycle in float64 (the default as of e83565e: ratio "f64 levels /
+  time"), against the banded default before it
   (b2acfee, verbatim below; ratio "b2acfee / time"), the default before banding
   (``multigrid-log-peeled``, the baseline of dV and dW), the fast method, the kernels of 0343bf1
   and the paper's Gauss-Seidel, side by side.
@@ -44,6 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from planner import METHODS, Field, OccupancyGrid, descent_success, solve_field  # noqa: E402
 from planner import _kernels as K  # noqa: E402
+from planner import _mgpcg as M  # noqa: E402
 from planner import bandpeel as B  # noqa: E402
 from planner import fastsolve as F  # noqa: E402
 from planner import solvers as S  # noqa: E402
@@ -56,6 +58,7 @@ TODAY = "multigrid-log-peeled"  # the default before banding: the baseline of th
 BEFORE = "multigrid-log @0343bf1"  # TODAY with the kernels as before issue 11 (same values)
 BANDED = "multigrid-log @b2acfee"  # the banded default before the compiled solve (same values)
 SERIAL = "multigrid-log, 1 thread"  # the default with numba's threads set to 1 (same values)
+F64 = "multigrid-log, float64 levels"  # the default with its V-cycle in float64, as of e83565e
 
 
 # --- solvers.Multigrid and solvers.mg_pcg verbatim as of commit 0343bf1 (the baseline) ---
@@ -456,6 +459,17 @@ def one_thread(fn: Callable[[], Field]) -> Field:
         numba.set_num_threads(n)
 
 
+def f64_levels(fn: Callable[[], Field]) -> Field:
+    """``fn()`` with the compiled solve's V-cycle in float64 (``_mgpcg.LEVELS``): the default as
+    of e83565e, the bits of b2acfee."""
+    levels = M.LEVELS
+    M.LEVELS = np.float64
+    try:
+        return fn()
+    finally:
+        M.LEVELS = levels
+
+
 def copy_bandwidth() -> float:
     """Best of 5 rounds of copying 32 MB 10 times [GB/s]: how busy this shared machine's memory
     is (dense-lot times follow it: 18-20 GB/s on a quiet VM, 6-12 under neighbours' load)."""
@@ -485,16 +499,18 @@ def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[di
         f"{TODAY} with the kernels of 0343bf1 and GS"
     )
     print(
-        f"| bays taken | method | time [s] | b2acfee / time | {TODAY} / time | GS time / time "
+        f"| bays taken | method | time [s] | f64 levels / time | b2acfee / time "
+        f"| {TODAY} / time | GS time / time "
         "| 0343bf1 / time | iterations | descent success | max abs dV vs baseline "
         "| max abs dW (V > 1e-8) | bits as b2acfee |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for occ in (0.7, 0.9):
         lot = car_park(RESOLUTIONS[size], np.random.default_rng(seed), occupancy=occ)
         g, go = lot.grid, lot.goal
         fns: dict[str, Callable[[], Field]] = {NEW: partial(solve_field, g, go, method=NEW)}
         fns[SERIAL] = partial(one_thread, partial(solve_field, g, go, method=NEW))
+        fns[F64] = partial(f64_levels, partial(solve_field, g, go, method=NEW))
         fns[BANDED] = partial(solve_banded_before, g, go)
         fns |= {m: partial(solve_field, g, go, method=m) for m in (TODAY, FAST)}
         fns[BEFORE] = partial(solve_before, g, go)
@@ -518,6 +534,7 @@ def _dense_rows(occ: float, res: dict, gs_t: float | None, gs_note: str) -> list
     ref = base.v()
     resolved = base.reachable & (ref > 1e-8)
     banded, t_banded = res[BANDED]
+    t_f64 = res[F64][1]
     for m, (f, t) in res.items():
         share = float(descent_success(f)[f.reachable].mean())
         gs_r = f"{gs_t / t:.3g}x{gs_note}" if gs_t else "not run"
@@ -525,7 +542,8 @@ def _dense_rows(occ: float, res: dict, gs_t: float | None, gs_note: str) -> list
         dw = float(np.abs(f.potential - base.potential)[resolved].max())
         same = "yes" if np.array_equal(f.potential, banded.potential) else "no"
         print(
-            f"| {occ:.0%} | {m} | {t:.3f} | {t_banded / t:.2f}x | {t_base / t:.2f}x | {gs_r} "
+            f"| {occ:.0%} | {m} | {t:.3f} | {t_f64 / t:.2f}x | {t_banded / t:.2f}x "
+            f"| {t_base / t:.2f}x | {gs_r} "
             f"| {res[BEFORE][1] / t:.2f}x | {f.iterations} | {share:.4%} | {err:.1e} "
             f"| {dw:.1e} | {same} |"
         )
@@ -535,6 +553,7 @@ def _dense_rows(occ: float, res: dict, gs_t: float | None, gs_note: str) -> list
                 "occupancy": occ,
                 "method": m,
                 "seconds": t,
+                "f64_levels_ratio": t_f64 / t,
                 "banded_before_ratio": t_banded / t,
                 "baseline_ratio": t_base / t,
                 "gs_seconds": gs_t,

@@ -816,19 +816,20 @@ def component_mask(runs, c, j0, i0, out):  # pragma: no cover - compiled
 def _split_row(x, b, ptr, starts, stops, j, c):  # pragma: no cover - compiled
     p = (c + j) & 1
     xo, bo = x[c, j], b[c, j]
+    qt = x.dtype.type(0.25)
     x0, xm, xp = x[1 - c, j], x[1 - c, j - 1], x[1 - c, j + 1]
     for r in range(ptr[j], ptr[j + 1]):
         k0 = (starts[r] - p + 1) >> 1
         k1 = (stops[r] - p + 1) >> 1
         if k1 - k0 < 4:  # short runs: index directly (slicing costs more than it saves)
             for k in range(k0, k1):
-                xo[k] = bo[k] + 0.25 * (((x0[k + p] + x0[k + p - 1]) + xp[k]) + xm[k])
+                xo[k] = bo[k] + qt * (((x0[k + p] + x0[k + p - 1]) + xp[k]) + xm[k])
             continue
         # slices indexed from 0: no negative-index wrap-around, so LLVM vectorises the loop
         o, bb, d, u = xo[k0:k1], bo[k0:k1], xm[k0:k1], xp[k0:k1]
         e, w = x0[k0 + p : k1 + p], x0[k0 + p - 1 : k1 + p - 1]
         for t in range(k1 - k0):
-            o[t] = bb[t] + 0.25 * (((e[t] + w[t]) + u[t]) + d[t])
+            o[t] = bb[t] + qt * (((e[t] + w[t]) + u[t]) + d[t])
 
 
 @njit(cache=True)
@@ -861,12 +862,13 @@ def _split_row_from_zero(x, b, ptr, starts, stops, j, c):  # pragma: no cover - 
     so x = b + 0.25 * 0.0 = b + 0.0 (the same bits, -0.0 in b included)."""
     p = (c + j) & 1
     xo, bo = x[c, j], b[c, j]
+    zero = x.dtype.type(0.0)
     for r in range(ptr[j], ptr[j + 1]):
         k0 = (starts[r] - p + 1) >> 1
         k1 = (stops[r] - p + 1) >> 1
         o, bb = xo[k0:k1], bo[k0:k1]
         for t in range(k1 - k0):
-            o[t] = bb[t] + 0.0
+            o[t] = bb[t] + zero
 
 
 @njit(cache=True)
@@ -931,6 +933,19 @@ def split_zero(x, ptr, starts, stops):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def split_copy(a, x, ptr, starts, stops):  # pragma: no cover - compiled
+    """x = a on the spans, both split (x may be of another float type: rounded to it)."""
+    ny = a.shape[1]
+    for j in range(ny):
+        for c in range(2):
+            p = (c + j) & 1
+            ao, xo = a[c, j], x[c, j]
+            for r in range(ptr[j], ptr[j + 1]):
+                for k in range((starts[r] - p + 1) >> 1, (stops[r] - p + 1) >> 1):
+                    xo[k] = ao[k]
+
+
+@njit(cache=True)
 def split_gather(a, x, ptr, starts, stops):  # pragma: no cover - compiled
     """x = a on the spans (x split, a in the normal layout)."""
     ny = a.shape[0]
@@ -955,6 +970,7 @@ def _split_residual_row(x, b, ptr, starts, stops, r, j):  # pragma: no cover - c
     for c in range(2):
         p = (c + j) & 1
         xo, bo, ro = x[c, j], b[c, j], r[c, j]
+        qt = x.dtype.type(0.25)
         x0, xm, xp = x[1 - c, j], x[1 - c, j - 1], x[1 - c, j + 1]
         for q in range(ptr[j], ptr[j + 1]):
             k0 = (starts[q] - p + 1) >> 1
@@ -964,7 +980,7 @@ def _split_residual_row(x, b, ptr, starts, stops, r, j):  # pragma: no cover - c
             o, bb, xx, d, u = ro[k0:k1], bo[k0:k1], xo[k0:k1], xm[k0:k1], xp[k0:k1]
             e, w = x0[k0 + p : k1 + p], x0[k0 + p - 1 : k1 + p - 1]
             for t in range(k1 - k0):
-                o[t] = bb[t] - xx[t] + 0.25 * (((e[t] + w[t]) + u[t]) + d[t])
+                o[t] = bb[t] - xx[t] + qt * (((e[t] + w[t]) + u[t]) + d[t])
 
 
 @njit(cache=True)
@@ -990,11 +1006,12 @@ def _split_restrict_row(r, ptr_c, starts_c, stops_c, out, scale, row, jc):  # pr
     j0, j1 = 2 * jc - 1, 2 * jc
     a0, a1, b1, b0 = r[0, j0], r[1, j0], r[1, j1], r[0, j1]
     o0, o1 = out[jc & 1, jc], out[1 - (jc & 1), jc]  # coarse colours of even ic, odd ic
+    sc, zero = out.dtype.type(scale), out.dtype.type(0.0)
     for k in range(ptr_c[jc], ptr_c[jc + 1]):
         c0, c1 = starts_c[k], stops_c[k]
         t0, t1, u1, u0 = a0[c0 - 1 : c1 - 1], a1[c0:c1], b1[c0 - 1 : c1 - 1], b0[c0:c1]
         for t in range(c1 - c0):
-            row[t] = scale * ((((0.0 + t0[t]) + t1[t]) + u1[t]) + u0[t])
+            row[t] = sc * ((((zero + t0[t]) + t1[t]) + u1[t]) + u0[t])
         for ic in range(c0, c1):
             if ic & 1:
                 o1[ic >> 1] = row[ic - c0]
@@ -1007,7 +1024,7 @@ def split_prolong_add(x, e_c, ptr, starts, stops):  # pragma: no cover - compile
     """``prolong_add_spans`` on split arrays: fine cell k of colour c in row j (i = 2k + p)
     takes coarse cell ic = (i + 1) // 2 = k + p of row jc = (j + 1) // 2, read from the coarse
     row unpacked into the normal layout (then the loop vectorises)."""
-    row = np.empty(2 * e_c.shape[2])
+    row = np.empty(2 * e_c.shape[2], e_c.dtype)
     _split_prolong_rows(x, e_c, ptr, starts, stops, 1, x.shape[1] - 1, row)
 
 
@@ -1044,14 +1061,16 @@ def _abs_max(a, m):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def cg_step_rs(x, rs, p, q, alpha, ptr, starts, stops):  # pragma: no cover - compiled
+def cg_step_rs(x, rs, p, q, alpha, ptr, starts, stops, rb):  # pragma: no cover - compiled
     """``cg_step_spans`` with r kept in the split array rs only: no full-box r (the CG's
-    vector updates are bound by memory traffic on the large regions). Returns max |r|."""
-    return _cg_step_rows(x, rs, p, q, alpha, ptr, starts, stops, 0, x.shape[0])
+    vector updates are bound by memory traffic on the large regions). Returns max |r|.
+    The new r also goes into ``rb`` (split, of the V-cycle levels' dtype): the right-hand side
+    of the next V-cycle, rounded to float32 where the levels are float32."""
+    return _cg_step_rows(x, rs, p, q, alpha, ptr, starts, stops, rb, 0, x.shape[0])
 
 
 @njit(cache=True)
-def _cg_step_rows(x, rs, p, q, alpha, ptr, starts, stops, j_lo, j_hi):  # pragma: no cover
+def _cg_step_rows(x, rs, p, q, alpha, ptr, starts, stops, rb, j_lo, j_hi):  # pragma: no cover
     m = 0.0
     for j in range(j_lo, j_hi):
         xj, pj, qj = x[j], p[j], q[j]
@@ -1062,9 +1081,10 @@ def _cg_step_rows(x, rs, p, q, alpha, ptr, starts, stops, j_lo, j_hi):  # pragma
                 xx[t] += alpha * pp[t]
             for c in range(2):  # colour c's cells of the run: i = 2 kk + par
                 par = (c + j) & 1
-                ro = rs[c, j]
+                ro, rbo = rs[c, j], rb[c, j]
                 for kk in range((a0 - par + 1) >> 1, (a1 - par + 1) >> 1):
                     ro[kk] -= alpha * qj[2 * kk + par]
+                    rbo[kk] = ro[kk]
                     a = abs(ro[kk])
                     if a > m:
                         m = a
@@ -1186,7 +1206,7 @@ def split_residual_threads(x, b, ptr, st, so, r, n_blocks):  # pragma: no cover 
 def split_restrict_threads(r, ptr_c, st_c, so_c, out, scale, n_blocks):  # pragma: no cover
     """``split_restrict`` on threads (a scratch row per block)."""
     for k in prange(n_blocks):
-        row = np.empty(r.shape[2] + 2)
+        row = np.empty(r.shape[2] + 2, r.dtype)
         lo, hi = _rows_of(k, n_blocks, 1, out.shape[1] - 1)
         for jc in range(lo, hi):
             _split_restrict_row(r, ptr_c, st_c, so_c, out, scale, row, jc)
@@ -1196,19 +1216,19 @@ def split_restrict_threads(r, ptr_c, st_c, so_c, out, scale, n_blocks):  # pragm
 def split_prolong_add_threads(x, e_c, ptr, st, so, n_blocks):  # pragma: no cover - compiled
     """``split_prolong_add`` on threads (a scratch row per block)."""
     for k in prange(n_blocks):
-        row = np.empty(2 * e_c.shape[2])
+        row = np.empty(2 * e_c.shape[2], e_c.dtype)
         lo, hi = _rows_of(k, n_blocks, 1, x.shape[1] - 1)
         _split_prolong_rows(x, e_c, ptr, st, so, lo, hi, row)
 
 
 @njit(cache=True, parallel=True)
-def cg_step_rs_threads(x, rs, p, q, alpha, ptr, st, so, n_blocks):  # pragma: no cover - compiled
+def cg_step_rs_threads(x, rs, p, q, alpha, ptr, st, so, rb, n_blocks):  # pragma: no cover
     """``cg_step_rs`` on threads: the largest |r| of each block, then of the blocks (the
     largest of the same numbers in any order is the same number)."""
     top = np.zeros(n_blocks)
     for k in prange(n_blocks):
         lo, hi = _rows_of(k, n_blocks, 0, x.shape[0])
-        top[k] = _cg_step_rows(x, rs, p, q, alpha, ptr, st, so, lo, hi)
+        top[k] = _cg_step_rows(x, rs, p, q, alpha, ptr, st, so, rb, lo, hi)
     return top.max()
 
 
@@ -1297,7 +1317,7 @@ def mg_vcycle(h, sofs, xs, bs, ws, n_threads=1):  # pragma: no cover - compiled
     ``sofs``; the buffers xs, bs and ws, the residuals' scratch, are 0 on fixed cells)."""
     shp = h[0]
     n_lev = shp.shape[0]
-    row = np.empty(shp[0, 1])
+    row = np.empty(shp[0, 1], xs.dtype)
     for k in range(n_lev):
         x, b = _split_level(xs, shp, sofs, k), _split_level(bs, shp, sofs, k)
         ptr, st, so = _mg_spans(h, k)
@@ -1375,41 +1395,47 @@ def _zero_spans_all(h, sofs, bufs, e, p, q):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wb, n_threads=1):  # pragma: no cover
+def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wl, wb, n_threads=1):  # pragma: no cover
     """``fastsolve.mg_pcg_fast`` in one call (in place on v): (iterations, largest residual).
 
-    The scratch memory wf (float, ``_mgpcg.solve`` sizes it) is all 0 on entry and is left
-    all 0: the kernels need 0 on the fixed cells next to the unknown ones (the levels' x, b
-    and residuals, the CG's p), and a solve writes only its spans, so zeroing those at the end
-    (in proportion to the unknown cells) replaces zeroing the whole box at the start (4 boxes
-    and 3 hierarchies: 18 MB for the 582 x 982 box of the dense lots' largest region)."""
+    The scratch memory (``_mgpcg.solve`` sizes it) is all 0 on entry and is left all 0: wf
+    (float64) holds the CG's vectors e, p, q and the split residual r; wl the V-cycle's levels
+    (x, b and the residuals of each), float64 or float32. The kernels need 0 on the fixed cells
+    next to the unknown ones (the levels' x, b and residuals, the CG's p), and a solve writes
+    only its spans, so zeroing those at the end (in proportion to the unknown cells) replaces
+    zeroing the whole box at the start (4 boxes and 3 hierarchies: 18 MB for the 582 x 982 box
+    of the dense lots' largest region).
+
+    With float32 levels the V-cycle is the preconditioner in float32 (it reads r rounded to
+    float32 and gives z in float32); x, r, p, q, the dot products and the stopping test stay in
+    float64, so the residual still goes below ``tol`` (the recurrence r = r - alpha A p is
+    float64). The V-cycle then moves half the bytes and its loops run 8 lanes wide."""
     h = mg_hierarchy(fixed, MG_COARSE, MG_NEED, wb)
     shape = v.shape
     sofs = split_offsets(h[0])
     n_all = sofs[-1]
-    base = 3 * v.size
-    xs = wf[base : base + n_all]
-    bs = wf[base + n_all : base + 2 * n_all]
-    res_s = wf[base + 2 * n_all : base + 3 * n_all]
+    xs, bs, res_s = wl[:n_all], wl[n_all : 2 * n_all], wl[2 * n_all : 3 * n_all]
     e, p, q = _mg_take(wf, 0, shape), _mg_take(wf, 1, shape), _mg_take(wf, 2, shape)
     ptr, st, so = _mg_spans(h, 0)
-    rs, zs = _split_level(bs, h[0], sofs, 0), _split_level(xs, h[0], sofs, 0)
+    rs = _split_level(wf[3 * v.size : 3 * v.size + sofs[1]], h[0], sofs, 0)
+    rb, zs = _split_level(bs, h[0], sofs, 0), _split_level(xs, h[0], sofs, 0)
     res = first_residual_split(v, ptr, st, so, rs)  # b = 0 for the first residual
     it = 0
     if res >= tol:
-        mg_vcycle(h, sofs, xs, bs, res_s, n_threads)  # z = M r: r in rs, z in zs
+        split_copy(rs, rb, ptr, st, so)
+        mg_vcycle(h, sofs, xs, bs, res_s, n_threads)  # z = M r: r in rb, z in zs
         split_scatter(zs, p, ptr, st, so)  # p = z
         rz = dot_rs(rs, zs, ptr, st, so)
         threads = _on_threads(v, n_threads)
         for it in range(1, max_iter + 1):  # noqa: B007
             alpha = rz / apply_a_dot_spans(p, ptr, st, so, q)
-            if threads:  # r in rs only from here
-                res = cg_step_rs_threads(e, rs, p, q, alpha, ptr, st, so, n_threads)
+            if threads:  # r in rs (and rb for the V-cycle) only from here
+                res = cg_step_rs_threads(e, rs, p, q, alpha, ptr, st, so, rb, n_threads)
             else:
-                res = cg_step_rs(e, rs, p, q, alpha, ptr, st, so)
+                res = cg_step_rs(e, rs, p, q, alpha, ptr, st, so, rb)
             if res < tol:
                 break
-            mg_vcycle(h, sofs, xs, bs, res_s, n_threads)  # z = M r: r in rs, z in zs
+            mg_vcycle(h, sofs, xs, bs, res_s, n_threads)  # z = M r: r in rb, z in zs
             rz_new = dot_rs(rs, zs, ptr, st, so)
             if threads:
                 cg_direction_split_threads(p, zs, rz_new / rz, ptr, st, so, n_threads)
@@ -1422,4 +1448,5 @@ def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wb, n_threads=1):  # pragma: no
                 for t in range(so[k] - st[k]):
                     vj[t] += ej[t]
     _zero_spans_all(h, sofs, (xs, bs, res_s), e, p, q)
+    split_zero(rs, ptr, st, so)
     return it, res

@@ -21,6 +21,14 @@ same bits for any number of threads (the dot products stay serial); the scratch 
 0 between solves (a solve zeroes only the spans it wrote, instead of zeroing whole boxes); the
 first residual goes straight into the split r; and each thread keeps one workspace for the
 process's life (:func:`shared_workspace`).
+Since then the V-cycle's levels are float32 by default (:data:`LEVELS`): the V-cycle is only
+the CG's preconditioner, so it reads the residual rounded to float32 and returns z in float32,
+while x, r, p, q, the dot products and the stopping test stay float64 and the residual goes
+below the same ``tol``. The V-cycle moves half the bytes and its loops run 8 lanes wide (its
+literals typed to the levels' dtype: with a float64 0.25 every update ran in float64 and the
+first try of this gave nothing). The field is no longer the same bits: V within 1.3e-13 and W
+within 1.2e-11 where V > 1e-8 of the float64 solve on the test lots; ``levels=np.float64`` gives
+the bits of :func:`fastsolve.mg_pcg_stepwise` again (the bit-for-bit tests run that way).
 The compiled functions live in ``planner._kernels`` (``mg_pcg_compiled`` and its helpers):
 numba's disk cache is keyed on the file of each function, so code calling the kernels from
 another file would keep running stale machine code after a kernel changed.
@@ -37,6 +45,9 @@ from numpy.typing import NDArray
 from planner import _kernels as K
 
 COARSE = K.MG_COARSE
+#: The float type of the V-cycle's levels (the preconditioner): float32 halves the bytes the
+#: V-cycle moves; the CG itself stays in float64 (see ``_kernels.mg_pcg_compiled``).
+LEVELS: type = np.float32
 
 
 def level_shapes(shape: tuple[int, int], coarse: int = COARSE) -> list[tuple[int, int]]:
@@ -59,6 +70,7 @@ class Workspace:
 
     def __init__(self) -> None:
         self.f = np.zeros(0)
+        self.levels: dict[type, NDArray[np.floating]] = {}
         self.b = np.empty(0, dtype=np.bool_)
         self.v = np.empty(0)
 
@@ -69,14 +81,20 @@ class Workspace:
             self.v = np.empty(n + n // 4)
         return self.v
 
-    def take(self, n_float: int, n_bool: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """Flat scratch arrays of at least these sizes (grown by a quarter beyond if needed).
-        The float one is all 0, and the compiled solve leaves it so (it zeroes what it wrote)."""
+    def take(
+        self, n_float: int, n_levels: int, levels: type, n_bool: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.floating], NDArray[np.bool_]]:
+        """Flat scratch arrays of at least these sizes (grown by a quarter beyond if needed):
+        float64, the levels' dtype ``levels``, bool. The float ones are all 0, and the compiled
+        solve leaves them so (it zeroes what it wrote)."""
         if self.f.size < n_float:
             self.f = np.zeros(n_float + n_float // 4)
+        lv = self.levels.get(levels)
+        if lv is None or lv.size < n_levels:
+            lv = self.levels[levels] = np.zeros(n_levels + n_levels // 4, dtype=levels)
         if self.b.size < n_bool:
             self.b = np.empty(n_bool + n_bool // 4, dtype=np.bool_)
-        return self.f, self.b
+        return self.f, lv, self.b
 
 
 _LOCAL = threading.local()
@@ -98,17 +116,23 @@ def solve(
     max_iter: int,
     ws: Workspace | None = None,
     n_threads: int | None = None,
+    levels: type | None = None,
 ) -> tuple[int, float]:
     """``fastsolve.mg_pcg_fast`` in one compiled call, in place on ``v`` (C-contiguous):
     (iterations, largest residual). ``ws``: scratch memory to reuse (None: this thread's
     :func:`shared_workspace`).
     ``n_threads`` (None: numba's thread count) splits the kernels of boxes of at least
     ``_kernels.THREAD_CELLS`` cells into that many blocks of rows; the result is the same bit
-    for bit for any count."""
+    for bit for any count.
+    ``levels`` (None: :data:`LEVELS`): the float type of the V-cycle's levels; np.float64 gives
+    the bits of ``fastsolve.mg_pcg_stepwise``."""
     shapes = level_shapes(v.shape)
     n_all = sum(a * b for a, b in shapes)
     n_split = sum(2 * a * ((b + 1) // 2) for a, b in shapes)  # the split layout's levels
-    wf, wb = (ws or shared_workspace()).take(3 * v.size + 3 * n_split, n_all)
+    n_r = 2 * shapes[0][0] * ((shapes[0][1] + 1) // 2)  # the CG's split residual (float64)
+    lev = LEVELS if levels is None else levels
+    wf, wl, wb = (ws or shared_workspace()).take(3 * v.size + n_r, 3 * n_split, lev, n_all)
     threads = numba.get_num_threads() if n_threads is None else max(1, int(n_threads))
-    its, res = K.mg_pcg_compiled(v, np.ascontiguousarray(fixed), tol, max_iter, wf, wb, threads)
+    fx = np.ascontiguousarray(fixed)
+    its, res = K.mg_pcg_compiled(v, fx, tol, max_iter, wf, wl, wb, threads)
     return int(its), float(res)

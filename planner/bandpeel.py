@@ -45,7 +45,9 @@ sweeps vectorise and took that to about 124 / 98 ms (70 / 90 %), the same field 
 CG updates on threads, no whole-box zeroing, one workspace per thread for the process's life,
 and the band's exp / log on threads (``THREAD_BOX``), again the same field bit for bit: on
 this shared VM the dense lots' times follow its memory bandwidth more than the code (see
-``bench/planner.py --dense``, which prints it).
+``bench/planner.py --dense``, which prints it). Since then the V-cycle runs in float32 inside
+the float64 CG (``planner._mgpcg.LEVELS``): 1.1 to 1.3 x on the dense lots, the field within
+1e-11 in W of the float64 one (no longer the same bits).
 """
 
 from __future__ import annotations

@@ -14,7 +14,8 @@ cell has a strictly lower 4-neighbour in W = -log V. What differs:
   a few defects in noise far below tol, as on the 200 x 120 lot, they do clean up);
 - an optional warm start ``w0`` (an earlier W, see ``Field.update``) seeds the V solve;
 - :func:`mg_pcg_fast` is one compiled call (``planner._mgpcg``), the same values bit for bit as
-  the kernel-by-kernel :func:`mg_pcg_stepwise` it replaced.
+  the kernel-by-kernel :func:`mg_pcg_stepwise` it replaced when its V-cycle runs in float64
+  (``_mgpcg.LEVELS``; the default is float32, the same field within the solve's tolerance).
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def mg_pcg_fast(
 ) -> tuple[int, float]:
     """``solvers.mg_pcg`` with the fused V-cycle (in place on v; fixed cells keep their values);
     stops when the largest residual |mean of neighbours - v| < tol. One compiled call
-    (``planner._mgpcg``), the same bit for bit as :func:`mg_pcg_stepwise`."""
+    (``planner._mgpcg``), the same bit for bit as :func:`mg_pcg_stepwise` with float64 levels."""
     return M.solve(v, fixed, tol, max_iter)
 
 

@@ -300,7 +300,7 @@ def solve_peeled(
     tolerance cannot resolve V << tol; each round starts again at V ~ 1, so the relative
     error stays about tol / floor and nothing underflows (mazes: V < 1e-308 is fine).
     ``pcg``: the solver of each V solve (default :func:`mg_pcg`; ``fastsolve.mg_pcg_fast``
-    gives the same values bit for bit, compiled in one call).
+    gives the same values bit for bit, compiled in one call, with its V-cycle in float64).
     """
     pcg = mg_pcg if pcg is None else pcg
     shape = problem.unknown.shape

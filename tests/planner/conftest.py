@@ -8,6 +8,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from planner import Field, OccupancyGrid
+from planner import _mgpcg as M
 from planner.synthetic import car_park, maze
 
 
@@ -74,3 +75,10 @@ def random_grid():
     occ = rng.random((17, 23)) < 0.25
     occ[8, 11] = False
     return OccupancyGrid(occupied=occ, resolution=0.5, origin=(-2.0, 1.0))
+
+
+@pytest.fixture
+def f64_levels(monkeypatch):
+    """The compiled solve's V-cycle in float64 (``_mgpcg.LEVELS``): the bits of the Python-level
+    and kernel-by-kernel references, which the bit-for-bit tests compare against."""
+    monkeypatch.setattr(M, "LEVELS", np.float64)

@@ -60,6 +60,7 @@ def test_banded_equals_log_newton_and_direct_on_lots(occupancy):
     assert not K.descent_defects(sol.values, u).any()
 
 
+@pytest.mark.usefixtures("f64_levels")
 def test_a_wrong_estimate_fails_verification_and_falls_back_to_the_unbanded_solve():
     lot = car_park(0.25, np.random.default_rng(4), occupancy=0.7)
     problem = _problem(lot.grid, lot.goal)
@@ -72,6 +73,7 @@ def test_a_wrong_estimate_fails_verification_and_falls_back_to_the_unbanded_solv
     assert sol.iterations > ref.iterations  # the wasted banded rounds are counted
 
 
+@pytest.mark.usefixtures("f64_levels")
 def test_small_problems_are_solved_unbanded():
     lot = car_park(0.5, np.random.default_rng(3), occupancy=0.7)
     problem = _problem(lot.grid, lot.goal)
@@ -128,6 +130,7 @@ def test_default_bands_a_dense_lot_at_0_1_m_and_equals_the_unbanded_default():
     assert descent_success(new)[new.reachable].all()
 
 
+@pytest.mark.usefixtures("f64_levels")
 def test_shallow_or_small_fields_stay_unbanded_bit_for_bit():
     """The default solves them unbanded with its V solves compiled (``fastsolve.mg_pcg_fast``):
     the field of ``multigrid-log-peeled`` (Python-level CG) bit for bit, peeling included (the

@@ -4,6 +4,7 @@ bit for bit: the kernel-by-kernel solve, ``scipy.ndimage.label``, and the banded
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy import ndimage
 
 from planner import _kernels as K
@@ -40,6 +41,7 @@ def _problem(lot) -> S.Problem:
 SHAPES = [(3, 3), (3, 12), (9, 9), (12, 11), (21, 40), (40, 21), (67, 130), (130, 67)]
 
 
+@pytest.mark.usefixtures("f64_levels")
 def test_compiled_solve_equals_the_kernel_by_kernel_solve_bit_for_bit():
     rng = np.random.default_rng(11)
     ws = M.Workspace()  # one workspace for all, large and small in turn: nothing stale leaks
@@ -56,14 +58,43 @@ def test_compiled_solve_equals_the_kernel_by_kernel_solve_bit_for_bit():
     np.testing.assert_array_equal(a, b)
 
 
-def test_compiled_solve_matches_the_direct_solve_on_a_lot():
+@pytest.mark.parametrize("levels", [np.float64, np.float32])
+def test_compiled_solve_matches_the_direct_solve_on_a_lot(levels):
     lot = car_park(0.5, np.random.default_rng(3), occupancy=0.7)
     problem = _problem(lot)
     v = np.where(problem.goal, 1.0, 0.0)
-    its, res = F.mg_pcg_fast(v, problem.fixed, TOL, 200)
+    its, res = M.solve(v, problem.fixed, TOL, 200, levels=levels)
     assert res < TOL and its > 0
     direct = S.solve_direct(problem).values
     assert np.abs(v - direct)[problem.unknown].max() < 1e-11
+
+
+def test_float32_levels_precondition_the_float64_cg_to_the_same_field(monkeypatch):
+    """The default's V-cycle in float32 (``_mgpcg.LEVELS``) only preconditions: the CG stops at
+    the same float64 residual, so the field is the float64 one within the solve's own tolerance
+    (V within 1e-11 of the direct solve, W where V > 1e-8 within 1e-4: the bounds the banded
+    default is held to against the unbanded one), and every cell still descends strictly."""
+    rng = np.random.default_rng(8)
+    v, fixed = _box(rng, (130, 67), 0.3)
+    a, b = v.copy(), v.copy()
+    ra, rb = M.solve(a, fixed, TOL, 200, levels=np.float64), M.solve(b, fixed, TOL, 200)
+    assert M.LEVELS is np.float32 and ra[1] < TOL and rb[1] < TOL
+    assert abs(ra[0] - rb[0]) <= 2  # the same convergence, give or take an iteration
+    assert np.abs(a - b).max() < 10 * TOL
+    assert not np.array_equal(a, b)  # float32 levels did run: the bits differ
+    lot = car_park(0.25, np.random.default_rng(2), occupancy=0.9)
+    problem = _problem(lot)
+    fields = {}
+    for levels in (np.float32, np.float64):
+        monkeypatch.setattr(M, "LEVELS", levels)
+        fields[levels] = B.solve_banded(problem, TOL, 200, factor=2, min_cells=0, deep=0.0)
+    w64, w32 = fields[np.float64].values, fields[np.float32].values
+    u = problem.unknown
+    assert fields[np.float32].converged and np.isfinite(w32[u]).all()
+    assert np.abs(np.exp(-w32[u]) - S.solve_direct(problem).values[u]).max() < 1e-11
+    resolved = u & (w64 < -np.log(1e-8))
+    assert np.abs(w32[resolved] - w64[resolved]).max() < 1e-4
+    assert not K.descent_defects(w32, u).any()
 
 
 def test_run_labelling_equals_ndimage_label_and_find_objects():
@@ -81,6 +112,7 @@ def test_run_labelling_equals_ndimage_label_and_find_objects():
             np.testing.assert_array_equal(out, ref[sj, si] == c + 1)
 
 
+@pytest.mark.usefixtures("f64_levels")
 def test_banded_default_equals_its_rounds_with_the_kernel_by_kernel_solve(monkeypatch):
     lot = car_park(0.25, np.random.default_rng(2), occupancy=0.9)
     problem = _problem(lot)

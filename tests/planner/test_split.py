@@ -90,9 +90,11 @@ def test_cg_vector_updates_with_r_and_z_split_equal_the_span_kernels(shape):
     x, r = x0.copy(), r0.copy()
     m_ref = K.cg_step_spans(x, r, p, q, 0.37, ptr, st, so)
     xs, rs = x0.copy(), _split(r0)
-    assert K.cg_step_rs(xs, rs, p, q, 0.37, ptr, st, so) == m_ref
+    rb = np.zeros(rs.shape, dtype=np.float32)  # the V-cycle's right-hand side, float32 levels
+    assert K.cg_step_rs(xs, rs, p, q, 0.37, ptr, st, so, rb) == m_ref
     np.testing.assert_array_equal(xs, x)
     np.testing.assert_array_equal(rs, _split(r))
+    np.testing.assert_array_equal(rb, rs.astype(np.float32))  # r is 0 off the spans
     assert K.dot_rs(rs, _split(z), ptr, st, so) == K.dot_spans(r, z, ptr, st, so)
     p_ref, p_new = p.copy(), p.copy()
     K.cg_direction_spans(p_ref, z, 0.61, ptr, st, so)
@@ -159,10 +161,12 @@ def test_the_v_cycle_and_cg_kernels_on_threads_equal_the_serial_ones(shape, n_th
     rng = np.random.default_rng(ny * nx)
     p, q, z = (np.where(fixed, 0.0, rng.standard_normal(shape)) for _ in range(3))
     e, e_t, rs, rs_t = x.copy(), x.copy(), _split(b), _split(b)
-    m = K.cg_step_rs(e, rs, p, q, 0.37, ptr, st, so)
-    assert K.cg_step_rs_threads(e_t, rs_t, p, q, 0.37, ptr, st, so, n_threads) == m
+    rb, rb_t = np.zeros(rs.shape), np.zeros(rs.shape)
+    m = K.cg_step_rs(e, rs, p, q, 0.37, ptr, st, so, rb)
+    assert K.cg_step_rs_threads(e_t, rs_t, p, q, 0.37, ptr, st, so, rb_t, n_threads) == m
     np.testing.assert_array_equal(e_t, e)
     np.testing.assert_array_equal(rs_t, rs)
+    np.testing.assert_array_equal(rb_t, rb)
     p_s, p_t = p.copy(), p.copy()
     K.cg_direction_split(p_s, _split(z), 0.61, ptr, st, so)
     K.cg_direction_split_threads(p_t, _split(z), 0.61, ptr, st, so, n_threads)
