@@ -55,8 +55,11 @@ class RunConfig:
     pose_goal_heading_tol: float = math.radians(5.0)  # [rad]
     warmup_max: float = 30.0  # [s]
     # a run ends early (outcome "timeout", summary "stalled": true) once the ego has stood still
-    # (|v| <= goal_speed_tol) this long without reaching the goal; None: never
+    # (|v| <= goal_speed_tol) this long without reaching the goal; None: never. The clock holds
+    # (neither runs nor restarts) while a car within stall_radius of the ego moves: the ego may
+    # be waiting for it (random:14038, random:194 stood 15 s for passing cars, then drove on)
     stall_time: float | None = 15.0  # [s]
+    stall_radius: float = 25.0  # [m] ego centre to a moving car's centre; 0: no car holds it
     gui: bool = False
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     # 24 beams (15 degrees apart): with 12, a car dead ahead can fall between two beams until it
@@ -74,6 +77,11 @@ class RunConfig:
             raise CosimError(
                 f"RunConfig.stall_time must be > 0 [s] or None (never end early), got "
                 f"{self.stall_time!r}"
+            )
+        if not self.stall_radius >= 0:
+            raise CosimError(
+                f"RunConfig.stall_radius must be >= 0 [m] (0: no moving car holds the stall "
+                f"clock), got {self.stall_radius!r}"
             )
         for name in (
             "step_length", "control_period", "resolution", "horizon", "mark_spacing",

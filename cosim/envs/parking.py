@@ -23,7 +23,8 @@ Reward (weights in :class:`RewardWeights`, all >= 0) per step::
   + goal (reached) - collision (hit) - no_path (driver gave up)   once, at the end
 
 ``terminated`` at the goal, on a collision or on ``no_path``; ``truncated`` at the scenario's
-timeout or when the ego stood still for ``RunConfig.stall_time`` (the world's :class:`Events`).
+timeout or when the ego stood still for ``RunConfig.stall_time`` while no car moved within
+``RunConfig.stall_radius`` of it (the world's :class:`Events`).
 """
 
 from __future__ import annotations

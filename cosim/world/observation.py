@@ -65,7 +65,8 @@ class Events:
 
     collision: str | None = None  # id of what the ego hit ("lot boundary" for the outline)
     reached_goal: bool = False
-    stalled: bool = False  # stood still for RunConfig.stall_time away from the goal
+    # stood still for RunConfig.stall_time away from the goal, no car moving near it meanwhile
+    stalled: bool = False
     timeout: bool = False  # the scenario's timeout was reached
     no_path: str | None = None  # the driver found no drivable path (its reason), ego stopped
 

@@ -254,7 +254,7 @@ class ParkingSim:
             [math.cos(s.psi), math.sin(s.psi)]
         )
         pos_err, head_err = self._goal_errors(centre, s.psi)
-        self.events = self._end_events(collided, pos_err, head_err, no_path)
+        self.events = self._end_events(collided, pos_err, head_err, no_path, centre)
         return Observation(
             step=self._k,
             t=round(t, 6),
@@ -322,10 +322,25 @@ class ParkingSim:
         i = int(np.argmin(pos + head * 1.0))  # [m/rad]: nearest in position, then heading
         return float(pos[i]), float(head[i])
 
+    def _moving_near(self, centre: np.ndarray) -> bool:
+        """Whether a car within ``RunConfig.stall_radius`` of the ego's centre [m] moves."""
+        cars = self._cars
+        if not cars.moving.any():
+            return False
+        d2 = np.sum((cars.centres[cars.moving] - centre) ** 2, axis=1)  # [m^2]
+        return bool(np.any(d2 <= self.config.stall_radius**2))
+
     def _end_events(
-        self, collided: str | None, pos_err: float, head_err: float, no_path: str | None
+        self,
+        collided: str | None,
+        pos_err: float,
+        head_err: float,
+        no_path: str | None,
+        centre: np.ndarray,
     ) -> Events:
-        """Goal, collision, no path, stall and timeout at the current step, in that precedence."""
+        """Goal, collision, no path, stall and timeout at the current step, in that precedence
+        (``centre``: the ego's body centre [m]). The stall clock counts the steps the ego has
+        stood still while no car within ``RunConfig.stall_radius`` moved."""
         cfg = self.config
         stopped = abs(self.state.v) <= cfg.goal_speed_tol
         timeout = self._k >= self._n_steps
@@ -336,7 +351,10 @@ class ParkingSim:
             return Events(reached_goal=True, timeout=timeout)
         if no_path is not None and stopped:
             return Events(no_path=no_path, timeout=timeout)
-        self._still = self._still + 1 if stopped else 0
+        if not stopped:
+            self._still = 0
+        elif not self._moving_near(centre):  # a car moving near: the clock holds
+            self._still += 1
         stall_steps = (
             math.inf if cfg.stall_time is None else round(cfg.stall_time / cfg.step_length)
         )

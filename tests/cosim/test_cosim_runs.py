@@ -6,6 +6,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -17,11 +18,12 @@ from cosim.errors import CosimError
 from cosim.runs.frames import RunResult
 from cosim.runs.recorder import STEP_COLUMNS
 from cosim.world.adapter import SumoAdapter, from_sumo_pose
-from sumo_net import build, builtin_scenario
+from sumo_net import build, builtin_scenario, load_scenario
 
 pytestmark = pytest.mark.sumo
 
 MIN_CLEARANCE = 0.3  # [m] the bound for the smooth policy
+LOTS = Path(__file__).parent / "lots"
 
 
 @pytest.fixture(scope="module")
@@ -68,9 +70,26 @@ def test_a_run_standing_short_of_the_goal_ends_early_as_stalled():
     assert (steps["v"].abs().iloc[-20:] <= 0.05).all()
 
 
+def test_the_stall_clock_holds_while_a_car_moves_near_the_ego():
+    # the ego stands from the start; a car pulls out of a bay 10 m away and drives off along the
+    # aisle. Counted from the start the run would stall at 3 s; held while the car moves within
+    # stall_radius it stalls seconds later (stall_radius=0: at 3 s, as before the hold)
+    scenario = load_scenario(str(LOTS / "pull_out_near.toml"))
+    ends = {}
+    for radius in (RunConfig().stall_radius, 0.0):
+        config = RunConfig(seed=0, stall_time=3.0, stall_radius=radius)
+        s = RunResult.from_raw(run_scenario(scenario, config, driver=ScriptedDriver([]))).summary
+        assert s["outcome"] == "timeout" and s["stalled"]
+        ends[radius] = s["sim_time_s"]
+    assert ends[0.0] == pytest.approx(3.0, abs=0.15)
+    assert ends[RunConfig().stall_radius] > ends[0.0] + 3.0
+
+
 def test_stall_time_must_be_positive():
     with pytest.raises(CosimError, match="stall_time"):
         RunConfig(stall_time=0.0)
+    with pytest.raises(CosimError, match="stall_radius"):
+        RunConfig(stall_radius=-1.0)
 
 
 def test_e2_smooth_avoids_the_crossing_car_and_hands_back(runs):
