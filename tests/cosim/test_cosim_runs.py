@@ -71,7 +71,7 @@ def test_a_run_standing_short_of_the_goal_ends_early_as_stalled():
 
 
 def test_the_stall_clock_holds_while_a_car_moves_near_the_ego():
-    # the ego stands from the start; a car pulls out of a bay 10 m away and drives off along the
+    # the ego stands from the start; a car pulls out of a bay 15 m away and drives off along the
     # aisle. Counted from the start the run would stall at 3 s; held while the car moves within
     # stall_radius it stalls seconds later (stall_radius=0: at 3 s, as before the hold)
     scenario = load_scenario(str(LOTS / "pull_out_near.toml"))
