@@ -25,10 +25,11 @@ Since then the V-cycle's levels are float32 by default (:data:`LEVELS`): the V-c
 the CG's preconditioner, so it reads the residual rounded to float32 and returns z in float32,
 while x, r, p, q, the dot products and the stopping test stay float64 and the residual goes
 below the same ``tol``. The V-cycle moves half the bytes and its loops run 8 lanes wide (its
-literals typed to the levels' dtype: with a float64 0.25 every update ran in float64 and the
-first try of this gave nothing). The field is no longer the same bits: V within 1.3e-13 and W
-within 1.2e-11 where V > 1e-8 of the float64 solve on the test lots; ``levels=np.float64`` gives
-the bits of :func:`fastsolve.mg_pcg_stepwise` again (the bit-for-bit tests run that way).
+literals typed to the levels' dtype: with a float64 0.25 every update ran in float64, and a
+first version gave about 1.1x on the V-cycle instead of 1.6x). The field is no longer the same
+bits: V within 1.3e-13 and W within 1.2e-11 where V > 1e-8 of the float64 solve on the test
+lots; ``levels=np.float64`` gives the bits of :func:`fastsolve.mg_pcg_stepwise` again (the
+bit-for-bit tests run that way).
 The compiled functions live in ``planner._kernels`` (``mg_pcg_compiled`` and its helpers):
 numba's disk cache is keyed on the file of each function, so code calling the kernels from
 another file would keep running stale machine code after a kernel changed.
