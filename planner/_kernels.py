@@ -933,19 +933,6 @@ def split_zero(x, ptr, starts, stops):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def split_copy(a, x, ptr, starts, stops):  # pragma: no cover - compiled
-    """x = a on the spans, both split (x may be of another float type: rounded to it)."""
-    ny = a.shape[1]
-    for j in range(ny):
-        for c in range(2):
-            p = (c + j) & 1
-            ao, xo = a[c, j], x[c, j]
-            for r in range(ptr[j], ptr[j + 1]):
-                for k in range((starts[r] - p + 1) >> 1, (stops[r] - p + 1) >> 1):
-                    xo[k] = ao[k]
-
-
-@njit(cache=True)
 def split_gather(a, x, ptr, starts, stops):  # pragma: no cover - compiled
     """x = a on the spans (x split, a in the normal layout)."""
     ny = a.shape[0]
@@ -1365,9 +1352,10 @@ def _mg_take(wf, k, shape):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def first_residual_split(v, ptr, starts, stops, rs):  # pragma: no cover - compiled
+def first_residual_split(v, ptr, starts, stops, rs, rb):  # pragma: no cover - compiled
     """rs = -A v on the spans, split (``residual(v, 0, fixed, r)`` then ``split_gather``: the
-    same arithmetic, 0.0 - v + 0.25 * (...)); returns max |rs| (0 if there are no spans)."""
+    same arithmetic, 0.0 - v + 0.25 * (...)), and into rb (the first V-cycle's right-hand side,
+    rounded to the levels' dtype) in the same pass; returns max |rs| (0 if there are no spans)."""
     ny = v.shape[0]
     m = 0.0
     for j in range(1, ny - 1):
@@ -1376,6 +1364,7 @@ def first_residual_split(v, ptr, starts, stops, rs):  # pragma: no cover - compi
             for i in range(starts[k], stops[k]):
                 a = 0.0 - vj[i] + 0.25 * (vj[i + 1] + vj[i - 1] + vp[i] + vm[i])
                 rs[(i + j) & 1, j, i >> 1] = a
+                rb[(i + j) & 1, j, i >> 1] = a  # the V-cycle's copy, in the levels' dtype
                 m = max(m, abs(a))
     return m
 
@@ -1419,10 +1408,9 @@ def mg_pcg_compiled(v, fixed, tol, max_iter, wf, wl, wb, n_threads=1):  # pragma
     ptr, st, so = _mg_spans(h, 0)
     rs = _split_level(wf[3 * v.size : 3 * v.size + sofs[1]], h[0], sofs, 0)
     rb, zs = _split_level(bs, h[0], sofs, 0), _split_level(xs, h[0], sofs, 0)
-    res = first_residual_split(v, ptr, st, so, rs)  # b = 0 for the first residual
+    res = first_residual_split(v, ptr, st, so, rs, rb)  # b = 0 for the first residual
     it = 0
     if res >= tol:
-        split_copy(rs, rb, ptr, st, so)
         mg_vcycle(h, sofs, xs, bs, res_s, n_threads)  # z = M r: r in rb, z in zs
         split_scatter(zs, p, ptr, st, so)  # p = z
         rz = dot_rs(rs, zs, ptr, st, so)
