@@ -642,6 +642,16 @@ class MarkTracker:
         """Gear of the segment being tracked: +1 forward, -1 reverse (+1 before any marks)."""
         return self._segments[self._k].gear if self._segments else 1
 
+    def follows(self, marks: object) -> bool:
+        """Whether the segments (:attr:`segment_index`) are those of ``marks``: the array
+        object last tracked."""
+        return bool(self._segments) and marks is self._marks_obj
+
+    @property
+    def segment_count(self) -> int:
+        """Number of single-gear segments in the marks (0 before any marks)."""
+        return len(self._segments)
+
     @property
     def segment_index(self) -> int:
         """Index of the single-gear segment being tracked (0 for ``(m, 3)`` marks)."""

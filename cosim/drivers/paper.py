@@ -193,7 +193,8 @@ class PaperDriver:
             )
             return self._action
         point = np.array([s.x, s.y])
-        self._progress, cte = path_progress(self.path, point, self._progress, PROGRESS_WINDOW)
+        start, left = self._leg_window()
+        self._progress, cte = path_progress(self.path, point, start, min(PROGRESS_WINDOW, left))
         last = self._action
         if obs.control_tick and self._making_way is not None:
             self._action = self._make_room(obs, point, cte)
@@ -210,6 +211,33 @@ class PaperDriver:
             self._action = replace(last, record=record)
         self.timers["controllers"] += time.perf_counter() - t_c
         return self._action
+
+    def _leg_window(self) -> tuple[int, int]:
+        """Where to look for the ego's progress: (the first route pose, the number of poses
+        from there to the end of the leg the tracker drives), from :attr:`_progress` on.
+
+        The legs of a multi-point manoeuvre lie over one another (a forward leg, a reverse one
+        back along it, a forward one out past both), so the nearest pose ahead can lie on a
+        later leg: in ``random:16072`` the progress jumped to the last leg while the car still
+        drove the first, and the reverse leg, which ran into a car that had pulled out and
+        stood since, was never checked for blockers (the avoider's rear_close stood the car
+        0.12 m from it). Each leg of the route's poses is the run of one gear, as the tracker's
+        segments are runs of the marks' gear; where the tracker does not track this route's
+        marks yet, or their counts differ, the whole route."""
+        plan = self._plan
+        gear = plan.current.gear if plan.route is not None else np.zeros(0)
+        n = len(gear)
+        starts = np.concatenate([[0], np.flatnonzero(gear[1:] != gear[:-1]) + 1])
+        k = self.tracker.segment_index
+        if (
+            n == 0
+            or not self.tracker.follows(plan.marks)
+            or len(starts) != self.tracker.segment_count
+        ):
+            return self._progress, max(n - self._progress, 1)
+        start = max(self._progress, int(starts[k]) - 1)  # from the cusp the leg starts at
+        last = int(starts[k + 1]) - 1 if k + 1 < len(starts) else n - 1  # the cusp it ends at
+        return start, max(last + 1 - start, 1)
 
     def _decide(self, obs: Observation, point: np.ndarray, cte: float) -> Action:
         plan, s, cfg = self._plan, obs.ego, self.config

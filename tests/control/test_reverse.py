@@ -342,6 +342,17 @@ def test_new_marks_mid_run_start_from_the_first_segment() -> None:
     assert tr.segment_index == 0 and tr.gear == 1
 
 
+def test_the_tracker_says_which_marks_its_segments_are_of() -> None:
+    marks = manoeuvre_marks(0, 0, 0, [(1, [(3.0, 0.0)]), (-1, [(3.0, 0.0)])], spacing=0.5)
+    tr = PurePursuit()
+    assert not tr.follows(marks) and tr.segment_count == 0
+    tr.command(VehicleState(0.0, 0.0, 0.0), marks)
+    assert tr.follows(marks) and tr.segment_count == 2
+    assert not tr.follows(marks.copy())  # the same values, another route's array
+    tr.reset()
+    assert not tr.follows(marks) and tr.segment_count == 0
+
+
 # --- supervisor ---------------------------------------------------------------------------------
 NN = Command(0.1, 0.5)
 FC = Command(-0.4, -1.0)

@@ -233,3 +233,19 @@ def test_the_ego_makes_room_for_the_waiting_cars_ahead_when_it_cannot_for_all():
     assert raw.summary["outcome"] == "reached_goal", raw.summary
     assert raw.summary["made_way"] >= 2  # for the first car out, then for the two ahead
     assert raw.summary["min_clearance_m"] > 0.0
+
+
+# random:16072 as its run wrote it (code 9f5440d): the ego's route into the goal bay is a
+# forward leg, a reverse leg back along it and a forward leg out past both. The progress along
+# the route jumped to the last leg while the ego still drove the first, so the reverse leg,
+# which ran into r1b3's car (it had pulled out and stood waiting since), was never checked for
+# blockers: the ego reversed until the avoider's rear_close stood it 0.12 m from that car.
+REVERSED_INTO_A_WAITING_CAR = "random_16072"
+
+
+def test_the_leg_the_ego_drives_is_the_one_checked_for_blockers():
+    raw = _run(REVERSED_INTO_A_WAITING_CAR, "smooth")
+    assert raw.summary["outcome"] == "reached_goal", raw.summary
+    steps = RunResult.from_raw(raw).steps
+    assert not (steps["reason"] == "rear_close").any()  # 46 steps of it on 9f5440d
+    assert raw.summary["min_clearance_m"] > 0.3  # 0.12 m on 9f5440d
