@@ -49,6 +49,7 @@ from planner import _mgpcg as M  # noqa: E402
 from planner import bandpeel as B  # noqa: E402
 from planner import fastsolve as F  # noqa: E402
 from planner import solvers as S  # noqa: E402
+from planner.field import dirichlet_problem  # noqa: E402
 from planner.synthetic import INFLATION, car_park, maze  # noqa: E402
 from planner.window import solve_window, window_error  # noqa: E402
 
@@ -204,7 +205,7 @@ def solve_banded_b2ac(problem: S.Problem, tol: float, max_iter: int, factor: int
     if n < B.MIN_CELLS or n == 0:
         return fallback()
     w_est = coarse_estimate_b2ac(problem, factor, tol)
-    if float(w_est[problem.unknown].max()) < B.DEEP:
+    if float(w_est[problem.unknown].max()) < 60.0:  # bandpeel.DEEP as of b2acfee
         return fallback()
     w = np.full(problem.unknown.shape, np.inf)
     w[problem.goal] = 0.0
@@ -527,6 +528,48 @@ def run_dense(size: str, gs_size: str | None, repeat: int, seed: int) -> list[di
     return rows
 
 
+def run_dense_seeds(size: str, occupancies: list[float], seeds: range, repeat: int) -> list[dict]:
+    """The default alone on many dense lots (``car_park`` seeds ``seeds`` at each occupancy):
+    per lot its best time of ``repeat`` and its descent success; per occupancy the mean and the
+    slowest lot. The issue's target is a time per lot, so the slowest one is what counts."""
+    rows = []
+    print(f"\nmemory copy bandwidth before the table: {copy_bandwidth():.1f} GB/s")
+    print(f"\n## the default ({NEW}) on {len(seeds)} lots per occupancy, {size}, best of {repeat}")
+    print(
+        "| bays taken | lots | mean time [ms] | slowest [ms] (seed) | banded lots "
+        "| descent success |"
+    )
+    print("|---|---|---|---|---|---|")
+    for occ in occupancies:
+        times, banded, worst_ok = [], 0, 1.0
+        for seed in seeds:
+            lot = car_park(RESOLUTIONS[size], np.random.default_rng(seed), occupancy=occ)
+            field, t = best_of(partial(solve_field, lot.grid, lot.goal, method=NEW), repeat)
+            ok = descent_success(field)[field.reachable].mean()
+            worst_ok = min(worst_ok, float(ok))
+            banded += _was_banded(lot)
+            times.append(t)
+            rows.append({"table": "dense-seeds", "occupancy": occ, "seed": seed, "time_s": t,
+                         "descent_success": float(ok)})  # fmt: skip
+        k = int(np.argmax(times))
+        print(
+            f"| {occ:.0%} | {len(seeds)} | {1e3 * np.mean(times):.0f} "
+            f"| {1e3 * times[k]:.0f} ({seeds[k]}) | {banded} | {worst_ok:.4%} (lowest) |"
+        )
+        sys.stdout.flush()
+    print(f"memory copy bandwidth after the table: {copy_bandwidth():.1f} GB/s")
+    return rows
+
+
+def _was_banded(lot) -> bool:  # type: ignore[no-untyped-def]
+    """Whether the default bands this lot's field (enough unknown cells, a deep estimate)."""
+    problem, _, _ = dirichlet_problem(lot.grid, lot.grid.world_to_cell(*lot.goal))
+    if int(problem.unknown.sum()) < B.MIN_CELLS:
+        return False
+    est = B.coarse_estimate(problem, B.factor_for(lot.grid.resolution), 1e-13)  # its tol on V
+    return float(est[problem.unknown].max()) >= B.DEEP
+
+
 def _dense_rows(occ: float, res: dict, gs_t: float | None, gs_note: str) -> list[dict]:
     """Print and return the dense table's rows of one lot."""
     rows = []
@@ -770,8 +813,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-gs", action="store_true", help="dense table without Gauss-Seidel")
     ap.add_argument("--refresh", action="store_true", help="refresh-vs-fresh table")
     ap.add_argument("--window", action="store_true", help="window-vs-full table (12 x 60 lot)")
+    ap.add_argument(
+        "--dense-seeds", metavar="FIRST-LAST", help="the default alone on these lots' seeds"
+    )
+    ap.add_argument(
+        "--occupancies", default="0.7,0.8,0.9", help="shares of bays taken for --dense-seeds"
+    )
     args = ap.parse_args(argv)
-    if args.dense or args.refresh or args.window:
+    if args.dense or args.refresh or args.window or args.dense_seeds:
         warm = car_park(0.5, np.random.default_rng(0))
         for m in (NEW, TODAY, FAST):
             f = solve_field(warm.grid, warm.goal, method=m)
@@ -786,6 +835,10 @@ def main(argv: list[str] | None = None) -> int:
             rows += run_refresh_sequence()
         if args.window:
             rows += run_window(args.seed)
+        if args.dense_seeds:
+            first, last = (int(x) for x in args.dense_seeds.split("-"))
+            occs = [float(x) for x in args.occupancies.split(",")]
+            rows += run_dense_seeds(args.dense_size, occs, range(first, last + 1), args.repeat)
         if args.json:
             args.json.write_text(json.dumps(rows, indent=1))
         return 0

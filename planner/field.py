@@ -342,6 +342,24 @@ def solve_field(
     return _solve(grid, (gx, gy), (gi, gj), goal_mask, name, tol_v, iters, None)
 
 
+def dirichlet_problem(
+    grid: OccupancyGrid, cell: tuple[int, int], goal_mask: NDArray[np.bool_] | None = None
+) -> tuple[S.Problem, NDArray[np.bool_], NDArray[np.bool_]]:
+    """The padded problem the field solves for ``grid`` with the goal in ``cell`` (i, j) and
+    ``goal_mask`` (None: that cell alone); the cells (ny, nx) connected to the goal; the goal
+    cells among them (ny, nx)."""
+    gi, gj = cell
+    labels, _ = ndimage.label(~grid.occupied)
+    reachable = labels == labels[gj, gi]
+    if goal_mask is None:
+        goal_mask = np.zeros(grid.shape, dtype=bool)
+        goal_mask[gj, gi] = True
+    goal_mask = goal_mask & reachable
+    unknown = reachable & ~goal_mask
+    problem = S.Problem(unknown=np.pad(unknown, 1), goal=np.pad(goal_mask, 1), gi=gi + 1, gj=gj + 1)
+    return problem, reachable, goal_mask
+
+
 def _solve(
     grid: OccupancyGrid,
     goal: tuple[float, float],
@@ -358,12 +376,7 @@ def _solve(
     ignore it.
     """
     t0 = time.perf_counter()
-    gi, gj = cell
-    labels, _ = ndimage.label(~grid.occupied)
-    reachable = labels == labels[gj, gi]
-    goal_mask = goal_mask & reachable
-    unknown = reachable & ~goal_mask
-    problem = S.Problem(unknown=np.pad(unknown, 1), goal=np.pad(goal_mask, 1), gi=gi + 1, gj=gj + 1)
+    problem, reachable, goal_mask = dirichlet_problem(grid, cell, goal_mask)
     solver: Callable[[], S.Solution] = {
         "gauss-seidel": lambda: S.solve_gauss_seidel(problem, tol_v, iters),
         "sor": lambda: S.solve_sor(problem, tol_v, iters),
@@ -392,7 +405,7 @@ def _solve(
     return Field(
         grid=grid,
         goal=goal,
-        goal_cell=(gi, gj),
+        goal_cell=cell,
         potential=pot,
         transform=TRANSFORMS[sol.variable],
         method=name,
