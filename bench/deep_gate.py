@@ -10,7 +10,7 @@ solves side by side (best of ``--repeat``); then per band of estimates how many 
 the time ranges, and for each threshold the summed and the slowest time of the timed lots.
 
 ``python bench/deep_gate.py 0.35:0-19 0.5:0-19 0.6:0-19 0.7:0-19 0.7:100-129 0.75:100-129
-0.8:0-9`` (occupancy:first-last seed) is the run that chose ``DEEP`` (about 4 minutes idle).
+0.8:0-9`` (occupancy:first-last seed) is the run that chose ``DEEP``.
 """
 
 from __future__ import annotations

@@ -22,6 +22,9 @@ Tables of the field-follows-traffic issue (any of these flags runs only the tabl
 - ``--refresh``: ``Field.update`` after one car moved against a fresh solve of the same grid, on
   the e2 scenario's grid at 0.1 m (needs ``sumo_net``, no SUMO run) and on the dense lot.
 - ``--window``: ``planner.window.solve_window`` against a full solve on a 12 x 60 bay lot.
+- ``--dense-seeds FIRST-LAST`` (with ``--occupancies``, default 0.7,0.8,0.9): the default alone
+  on the dense lots of those seeds, best of ``--repeat`` per lot; per occupancy the mean, the
+  slowest lot and the lowest descent success (the issue's target is a time per lot).
 """
 
 from __future__ import annotations

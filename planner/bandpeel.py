@@ -95,12 +95,12 @@ OVER = 8.0
 #: Banding only where the coarse estimate of W reaches this. Banding pays where the unbanded
 #: solve has to peel and costs where it needs none, and between 45 and 65 the estimate cannot
 #: tell the two apart. Over 150 lots at 0.1 m (``car_park`` at 35 to 80 % of bays taken,
-#: ``python bench/deep_gate.py``, 2026-12-24, a quiet host): an estimate in [55, 60) peeled in
-#: 8 of 19 lots (unbanded 104-166 ms against 74-115 banded; where none was needed 48-81
-#: against 72-118), in [50, 55) in 4 of 13 (106-120 against 80-95), in [45, 50) in 4 of 11,
-#: below 45 in none of 24. Summed over the 74 lots with an estimate in [40, 65) the solve took
-#: 6.13 s with 60 here, 6.10 s with 55 and 6.26 s with 50; the slowest lot 166 ms with 60
-#: (unbanded, peeling) and 141 ms with 55 or less. e2's grid and the golden runs stay unbanded
+#: ``python bench/deep_gate.py``, 2026-12-24): an estimate in [55, 60) peeled in 8 of 19 lots
+#: (unbanded 99-183 ms against 69-136 banded; where none was needed 44-109 against 67-142), in
+#: [50, 55) in 4 of 13, in [45, 50) in 4 of 11, below 45 in none of 24. Summed over the 74 lots
+#: with an estimate in [40, 65) the solves took 7.25 s with 60 here, 7.28 s with 55, 7.49 s with
+#: 50 (an earlier, quieter run: 6.13 / 6.10 / 6.26 s); the slowest lot 183 ms with 60 (unbanded,
+#: peeling) and 152 ms with 55 (166 / 141 ms). e2's grid and the golden runs stay unbanded
 #: (fewer than ``MIN_CELLS`` unknown cells), as do 19 of the 20 lots at 35 % (estimates 32-56).
 DEEP = 55.0
 
