@@ -367,8 +367,19 @@ def route_checker(
         # the car stands on cells the grid calls occupied but our collision check does not (an
         # avoidance left it partly off the paved area, inside the lot's outline): where it stands
         # is free, or it would have collided; free those cells, so that it can drive away
-        under = rasterise([car.rectangle(start, grow=START_GROW)], *_raster(obstacles))
-        freed = OccupancyGrid(obstacles.occupied & ~under, obstacles.resolution, obstacles.origin)
+        # Beyond the grid the checker counts everything as occupied, and no cell there can be
+        # freed: a car standing nearer the lot's edge than the margin (the stopping check stood
+        # random:5026's 0.04 m from it) could never start. So the grid gets a ring of occupied
+        # cells first, wide enough for the rectangle grown by START_GROW and the margin.
+        ring = int(math.ceil((START_GROW + checker.margin) / obstacles.resolution)) + 1
+        res, (ox, oy) = obstacles.resolution, obstacles.origin
+        ringed = OccupancyGrid(
+            np.pad(obstacles.occupied, ring, constant_values=True),
+            res,
+            (ox - ring * res, oy - ring * res),
+        )
+        under = rasterise([car.rectangle(start, grow=START_GROW)], *_raster(ringed))
+        freed = OccupancyGrid(ringed.occupied & ~under, res, ringed.origin)
         checker = FootprintChecker(freed, car, margin=checker.margin)
     return checker
 

@@ -209,10 +209,11 @@ def test_the_stopping_check_stands_the_car_before_the_lots_edge():
     # it no longer gets there: a forward manoeuvre swings the wheels from one lock to the other
     # at 1.6 m/s, the tracker runs 0.4 m wide of the route, and the car drove into the lot's
     # edge. The check now watches the walls too and stands it 0.04 m short. From there no route
-    # is found (the planner's smallest margin, 0.05 m, reaches off its grid), so the run ends
-    # as no_path: what is left of this lot is that, not a collision.
+    # was found (the planner's smallest margin, 0.05 m, reached off its grid, where no cell
+    # could be freed) and the run ended as no_path; since the route checker rings its grid
+    # with cells it can free (test_route_checker.py), the car drives away and parks.
     raw = _run(STOPPED_NEARER_THAN_THE_GROWTH, "smooth")
-    assert raw.summary["outcome"] != "collision", raw.summary
+    assert raw.summary["outcome"] == "reached_goal", raw.summary  # no_path on 427c323
     assert raw.summary["min_boundary_clearance_m"] > 0.0
     steps = RunResult.from_raw(raw).steps
     guard = steps["reason"] == "guard"
