@@ -30,7 +30,7 @@ load 2.6 to 3): the cells solved fall from about 3.2 to 1.8 per cell, 0.18 to 0.
 12 x 60 bay lot); V within 3.5e-13 of it, W within 4e-5 where V > 1e-8, and where the
 unbanded solve needed no peeling and left W coarse (0.75 off on the 70 % lot at 0.25 m) the
 banded W is within 1.5e-5 of log-space Newton. Small or shallow fields (``MIN_CELLS``,
-``DEEP``: e2's grid, the 35 % lot) are solved unbanded, bit for bit as before.
+``DEEP``: e2's grid, most 35 % lots) are solved unbanded, bit for bit as before.
 
 Since then each region's solve is one compiled call (``planner._mgpcg``: hierarchy, V-cycles
 and CG iterations, the same values bit for bit), the regions are found from runs of cells
