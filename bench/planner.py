@@ -567,10 +567,8 @@ def run_dense_seeds(size: str, occupancies: list[float], seeds: range, repeat: i
 def _was_banded(lot) -> bool:  # type: ignore[no-untyped-def]
     """Whether the default bands this lot's field (enough unknown cells, a deep estimate)."""
     problem, _, _ = dirichlet_problem(lot.grid, lot.grid.world_to_cell(*lot.goal))
-    if int(problem.unknown.sum()) < B.MIN_CELLS:
-        return False
-    est = B.coarse_estimate(problem, B.factor_for(lot.grid.resolution), 1e-13)  # its tol on V
-    return float(est[problem.unknown].max()) >= B.DEEP
+    factor = B.factor_for(lot.grid.resolution)
+    return B.banding_estimate(problem, factor, 1e-13) is not None  # the default's tol on V
 
 
 def _dense_rows(occ: float, res: dict, gs_t: float | None, gs_note: str) -> list[dict]:

@@ -133,6 +133,25 @@ def coarse_estimate(problem: S.Problem, factor: int, tol: float) -> NDArray[np.f
     return np.pad(fine, 1, constant_values=np.inf)
 
 
+def banding_estimate(
+    problem: S.Problem,
+    factor: int,
+    tol: float,
+    min_cells: int = MIN_CELLS,
+    deep: float = DEEP,
+    w_est: NDArray[np.float64] | None = None,
+) -> NDArray[np.float64] | None:
+    """The coarse estimate (``w_est`` if given) where :func:`solve_banded` bands ``problem``:
+    at least ``min_cells`` unknown cells and an estimate reaching ``deep``; None where it
+    solves it unbanded."""
+    n = int(problem.unknown.sum())
+    if n < min_cells or n == 0:
+        return None
+    if w_est is None:
+        w_est = coarse_estimate(problem, factor, tol)
+    return w_est if float(w_est[problem.unknown].max()) >= deep else None
+
+
 def solve_banded(
     problem: S.Problem,
     tol: float,
@@ -155,12 +174,8 @@ def solve_banded(
     Python-level ``solvers.mg_pcg``, which the default used until 2026-12-21) instead."""
     if fallback is None:
         fallback = lambda: S.solve_peeled(problem, tol, max_iter, pcg=F.mg_pcg_fast)  # noqa: E731
-    n = int(problem.unknown.sum())
-    if n < min_cells or n == 0:
-        return fallback()
+    w_est = banding_estimate(problem, factor, tol, min_cells, deep, w_est)
     if w_est is None:
-        w_est = coarse_estimate(problem, factor, tol)
-    if float(w_est[problem.unknown].max()) < deep:
         return fallback()
     w = np.full(problem.unknown.shape, np.inf)
     w[problem.goal] = 0.0

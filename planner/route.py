@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -84,6 +85,12 @@ class CarRoute:
     def path(self) -> FloatArray:
         """(k, 2) rear-axle positions [m]."""
         return self.poses[:, :2]
+
+    @cached_property
+    def leg_starts(self) -> NDArray[np.int64]:
+        """Index of each leg's first pose (a leg: a run of poses driven into in one gear; a
+        tracker's segments are the same runs of the marks' gear)."""
+        return np.concatenate([[0], np.flatnonzero(self.gear[1:] != self.gear[:-1]) + 1])
 
     @property
     def cusps(self) -> int:

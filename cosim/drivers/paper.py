@@ -225,16 +225,14 @@ class PaperDriver:
         segments are runs of the marks' gear; where the tracker does not track this route's
         marks yet, or their counts differ, the whole route."""
         plan = self._plan
-        gear = plan.current.gear if plan.route is not None else np.zeros(0)
-        n = len(gear)
-        starts = np.concatenate([[0], np.flatnonzero(gear[1:] != gear[:-1]) + 1])
-        k = self.tracker.segment_index
+        n = len(plan.path)
         if (
             n == 0
             or not self.tracker.follows(plan.marks)
-            or len(starts) != self.tracker.segment_count
+            or len(plan.current.leg_starts) != self.tracker.segment_count
         ):
             return self._progress, max(n - self._progress, 1)
+        starts, k = plan.current.leg_starts, self.tracker.segment_index
         start = max(self._progress, int(starts[k]) - 1)  # from the cusp the leg starts at
         last = int(starts[k + 1]) - 1 if k + 1 < len(starts) else n - 1  # the cusp it ends at
         return start, max(last + 1 - start, 1)
