@@ -78,32 +78,44 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
-def compare_table(paper: dict[str, Any], smooth: dict[str, Any]) -> pd.DataFrame:
-    """Each metric for both policies and the ratio smooth / paper (NaN where paper is 0)."""
+def compare_table(metrics: dict[str, dict[str, Any]], base: str = "paper") -> pd.DataFrame:
+    """Each metric (rows) for each policy (columns, in the order given), and the ratio of every
+    other policy to ``base`` (``POLICY/base``; NaN where ``base`` is 0 or a value is missing)."""
     rows = []
+    ref = metrics[base]
     for name in ("outcome", *COMPARE_METRICS):
-        a, b = paper.get(name), smooth.get(name)
-        ratio = math.nan
-        if isinstance(a, int | float) and isinstance(b, int | float) and not isinstance(a, bool):
-            if a != 0 and not (math.isnan(float(a)) or math.isnan(float(b))):
-                ratio = float(b) / float(a)
-        rows.append({"metric": name, "paper": _fmt(a), "smooth": _fmt(b), "smooth/paper": ratio})
+        row: dict[str, Any] = {"metric": name}
+        row.update({policy: _fmt(m.get(name)) for policy, m in metrics.items()})
+        for policy, m in metrics.items():
+            if policy != base:
+                row[f"{policy}/{base}"] = _ratio(m.get(name), ref.get(name))
+        rows.append(row)
     return pd.DataFrame(rows).set_index("metric")
+
+
+def _ratio(value: object, base: object) -> float:
+    numbers = [v for v in (value, base) if isinstance(v, int | float) and not isinstance(v, bool)]
+    if len(numbers) < 2:
+        return math.nan
+    a, b = float(value), float(base)  # type: ignore[arg-type]
+    if b == 0 or not (math.isfinite(a) and math.isfinite(b)):
+        return math.nan
+    return a / b
 
 
 def _compare(args: argparse.Namespace) -> int:
     from cosim.runs.analysis import run_dir_metrics
-    from cosim.runs.batch import make_specs, run_batch
+    from cosim.runs.batch import check_specs, run_batch
 
+    specs = check_specs(args.scenario, ",".join(POLICIES), seed=args.seed)  # before any folder
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="parkcosim-compare-"))
     try:
-        specs = make_specs([args.scenario], list(POLICIES), seed=args.seed)
         report = run_batch(specs, out, workers=args.workers, progress=not args.quiet)
         if report.failures:
             raise CosimError("a run failed: " + "; ".join(report.failures))
-        paper, smooth = (run_dir_metrics(out / "runs" / s.run_id) for s in specs)
-        print(f"{args.scenario} seed {args.seed}: paper vs smooth")
-        _print_frame(compare_table(paper, smooth))
+        metrics = {s.policy: run_dir_metrics(out / "runs" / s.run_id) for s in specs}
+        print(f"{args.scenario} seed {args.seed}: {' vs '.join(metrics)}, metric by metric")
+        _print_frame(compare_table(metrics, base=specs[0].policy))
         if args.out:
             print(f"runs → {out / 'runs'}")
     finally:
@@ -128,15 +140,10 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 
 def _batch(args: argparse.Namespace) -> int:
     from cosim.runs.analysis import policy_summary
-    from cosim.runs.batch import (
-        make_specs,
-        parse_policies,
-        parse_scenarios,
-        read_metrics,
-        run_batch,
-    )
+    from cosim.runs.batch import check_specs, read_metrics, run_batch
 
-    specs = make_specs(parse_scenarios(args.scenarios), parse_policies(args.policy), args.seed)
+    # every scenario and policy is checked before the batch folder is created or touched
+    specs = check_specs(args.scenarios, args.policy, args.seed)
     with _sigterm_as_interrupt():
         report = run_batch(
             specs,
@@ -182,7 +189,7 @@ def register(subparsers: argparse._SubParsersAction[P]) -> None:
     )
     p.set_defaults(func=_analyze)
 
-    p = subparsers.add_parser("compare", help="run the paper and smooth policies side by side")
+    p = subparsers.add_parser("compare", help="run every policy on one scenario, side by side")
     p.add_argument("scenario", help="e1, e2, random:SEED or a scenario .toml file")
     p.add_argument("--seed", type=int, default=0, help="run seed (SUMO, sonar noise)")
     p.add_argument("--out", default=None, help="batch folder to keep the runs (default: temp)")

@@ -7,8 +7,9 @@ traceback and returns exit code 2.
 from __future__ import annotations
 
 import argparse
-import json
+import os
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import NoReturn
 
@@ -34,6 +35,7 @@ def _plan(args: argparse.Namespace) -> int:
     from cosim.config import RunConfig
     from cosim.drivers.plan import make_plan
     from cosim.runs import plots
+    from cosim.runs.jsonfile import dumps, write_json
     from cosim.runs.result import ensure_writable
     from sumo_net import build, parked_footprints, resolve_scenario
 
@@ -78,9 +80,9 @@ def _plan(args: argparse.Namespace) -> int:
         "no_path": plan.failure,
         "figures": [str(p.relative_to(out)) for p in figures],
     }
-    (out / "plan.json").write_text(json.dumps(info, indent=2) + "\n")
+    write_json(out / "plan.json", info)  # strict JSON: null for inf/nan
     np.savez(out / "plan.npz", path=path, marks=marks)
-    print(json.dumps(info, indent=2))
+    print(dumps(info), end="")
     return 0
 
 
@@ -100,10 +102,31 @@ def _import_tpcap(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_display(environ: Mapping[str, str] | None = None, platform: str | None = None) -> None:
+    """Raise :class:`CosimError` when ``sumo-gui`` has no display to open.
+
+    On Linux and the BSDs sumo-gui needs an X11 or Wayland display (``DISPLAY`` or
+    ``WAYLAND_DISPLAY``); without one it cannot start, and traci waits for its connection
+    forever. Windows and macOS always have one. Pinned by
+    ``tests/cosim/test_cli_errors.py::test_gui_without_a_display_fails_at_once``.
+    """
+    env = os.environ if environ is None else environ
+    plat = sys.platform if platform is None else platform
+    if plat.startswith(("win", "darwin", "cygwin")):
+        return
+    if not (env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")):
+        raise CosimError(
+            "--gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set: run without "
+            "--gui, or under a virtual display (xvfb-run parkcosim run ... --gui)"
+        )
+
+
 def _run(args: argparse.Namespace) -> int:
     from cosim.config import RunConfig
     from cosim.runs.result import ensure_writable, simulate, write_run
 
+    if args.gui:
+        check_display()  # before anything is written: sumo-gui without a display never connects
     out = Path(args.out)
     ensure_writable(out, args.force)
     config = RunConfig(

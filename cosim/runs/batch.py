@@ -45,11 +45,13 @@ if TYPE_CHECKING:
 from cosim.config import POLICIES as CONFIG_POLICIES
 from cosim.errors import CosimError
 from cosim.runs.analysis import METRIC_DOCS, run_dir_metrics, tidy_frame
+from cosim.runs.jsonfile import write_json
 
 POLICIES: tuple[str, ...] = CONFIG_POLICIES
 RUNS, FAILED, METRICS = "runs", "failed", "metrics.parquet"
 STALE_TMP_S = 120.0  # [s] a hidden temp run folder older than this belongs to a killed run
 _RANDOM = re.compile(r"^random:(\d+)(?:-(\d+))?$")
+_RANGE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):(\d+)-(\d+)$")  # NAME:LO-HI, any generator
 _RUN_LOCK = threading.Lock()  # libsumo: at most one simulation at a time in one process
 
 RunFn = Callable[..., dict[str, Any]]
@@ -91,34 +93,91 @@ class RunSpec:
 
 def parse_scenarios(text: str) -> list[str]:
     """``"e1,e2,random:0-3"`` -> ``["e1", "e2", "random:0", ..., "random:3"]`` (ranges inclusive,
-    duplicates dropped, order kept)."""
-    refs: list[str] = []
+    duplicates dropped, order kept). Only the list's form is checked here; :func:`check_specs`
+    also resolves each entry."""
+    entries = _scenario_entries(text)
+    bad = [why for _, _, why in entries if why]
+    if bad:
+        raise BatchError(_listing("the scenario list", bad))
+    return list(dict.fromkeys(ref for _, refs, _ in entries for ref in refs))
+
+
+def _scenario_entries(text: str) -> list[tuple[str, list[str], str]]:
+    """Each entry of ``text``: the entry, the references it stands for (a range ``NAME:LO-HI``
+    of any generator ``NAME`` expanded, anything else as it is) and why its form is wrong
+    (``""`` when it is not)."""
+    entries: list[tuple[str, list[str], str]] = []
     for item in (s.strip() for s in text.split(",")):
         if not item:
             continue
-        m = _RANDOM.match(item)
+        m = _RANGE.match(item)
         if m:
-            lo = int(m.group(1))
-            hi = int(m.group(2)) if m.group(2) is not None else lo
-            if hi < lo:
-                raise BatchError(f"range {item!r} is empty; write random:LOW-HIGH with LOW <= HIGH")
-            refs.extend(f"random:{k}" for k in range(lo, hi + 1))
-        elif item.startswith("random"):
-            raise BatchError(f"{item!r} is not a random range; write random:SEED or random:LO-HI")
+            name, lo, hi = m.group(1), int(m.group(2)), int(m.group(3))
+            refs = [f"{name}:{k}" for k in range(lo, hi + 1)]
+            why = "" if refs else f"the range is empty; write {name}:LOW-HIGH with LOW <= HIGH"
+            entries.append((item, refs, why))
+        elif item.startswith("random") and not _RANDOM.match(item):
+            entries.append((item, [], "not a random range; write random:SEED or random:LO-HI"))
         else:
-            refs.append(item)
-    if not refs:
-        raise BatchError(f"no scenario in {text!r}; give e.g. e1,e2,random:0-199")
-    return list(dict.fromkeys(refs))
+            entries.append((item, [item], ""))
+    if not entries:
+        entries.append((text, [], "no scenario in the list; give e.g. e1,e2,random:0-199"))
+    return [(item, refs, f"{item!r}: {why}" if why else "") for item, refs, why in entries]
 
 
-def parse_policies(text: str) -> list[str]:
-    """``"paper,smooth"`` -> ``["paper", "smooth"]``, each checked against :data:`POLICIES`."""
-    out = list(dict.fromkeys(p.strip() for p in text.split(",") if p.strip()))
-    bad = [p for p in out if p not in POLICIES]
-    if bad or not out:
-        raise BatchError(f"policies {bad or text!r} unknown; use a comma list of {list(POLICIES)}")
-    return out
+def _listing(what: str, bad: Sequence[str]) -> str:
+    """One message with a line per bad entry."""
+    head = f"{what} has {len(bad)} bad entr{'y' if len(bad) == 1 else 'ies'}"
+    return head + " (nothing was run or written):\n" + "\n".join(f"  {line}" for line in bad)
+
+
+def _ref_problem(ref: str, resolve: Callable[[str], object]) -> str | None:
+    """Why ``ref`` does not resolve to a scenario, or None when it does."""
+    from sumo_net import NetBuildError, ScenarioError
+
+    try:
+        resolve(ref)
+    except (ScenarioError, NetBuildError, OSError, ValueError) as exc:
+        return str(exc)
+    return None
+
+
+def check_specs(
+    scenarios: str,
+    policies: str,
+    seed: int = 0,
+    resolve: Callable[[str], object] | None = None,
+) -> list[RunSpec]:
+    """The runs of a batch, every entry checked before any run starts or any file is written.
+
+    Every entry of ``scenarios`` (a comma list: names, ranges ``NAME:LO-HI``, ``.toml`` and
+    TPCAP ``.csv`` files) must resolve with ``resolve`` (default
+    :func:`sumo_net.resolve_scenario`, the resolver the runs use, so a new generator is checked
+    with no change here), and every entry of ``policies`` must be in :data:`POLICIES`. One
+    :class:`BatchError` lists every bad entry, in the order given. What fails only while a run
+    runs (a net that netconvert refuses, a run that raises) stays a ``failed/`` record.
+    """
+    if resolve is None:
+        from sumo_net import resolve_scenario as resolve
+    bad: list[str] = []
+    entries = _scenario_entries(scenarios)
+    for item, refs, why in entries:
+        problems = [p for ref in refs if (p := _ref_problem(ref, resolve)) is not None]
+        if why or problems:
+            more = len(problems) - 1
+            tail = (
+                f" (and {more} more seed{'s' if more > 1 else ''} of the range)" if more > 0 else ""
+            )
+            bad.append(why or f"{item!r}: {problems[0]}{tail}")
+    wanted = list(dict.fromkeys(p.strip() for p in policies.split(",") if p.strip()))
+    unknown = [p for p in wanted if p not in POLICIES]
+    if unknown or not wanted:
+        bad.append(
+            f"policies {unknown or policies!r} unknown; use a comma list of {list(POLICIES)}"
+        )
+    if bad:
+        raise BatchError(_listing("the batch", bad))
+    return make_specs(list(dict.fromkeys(r for _, refs, _ in entries for r in refs)), wanted, seed)
 
 
 def make_specs(refs: Sequence[str], policies: Sequence[str], seed: int = 0) -> list[RunSpec]:
@@ -381,12 +440,6 @@ def _failure_row(spec: RunSpec, error: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _write_json_atomic(path: Path, data: dict[str, Any]) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    os.replace(tmp, path)
-
-
 def write_metrics(out_dir: Path, rows: dict[str, dict[str, Any]]) -> Path:
     """Write ``out_dir/metrics.parquet`` atomically (temp file, then rename)."""
     path = Path(out_dir) / METRICS
@@ -520,7 +573,7 @@ def _take_result(
     """Book one worker record: its metrics row (or failure file and row), then the metrics."""
     failed_dir = out_dir / FAILED
     if rec["status"] == "failed":
-        _write_json_atomic(
+        write_json(
             failed_dir / f"{spec.run_id}.json",
             {"ref": spec.ref, "policy": spec.policy, "seed": spec.seed, "error": rec["error"]},
         )

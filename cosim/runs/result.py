@@ -7,7 +7,6 @@ temporary sibling and renamed into place, so a folder that exists is always comp
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import tempfile
@@ -20,18 +19,10 @@ import pandas as pd
 from cosim.config import RunConfig
 from cosim.errors import RunDirError
 from cosim.runs.frames import RunResult
+from cosim.runs.jsonfile import read_summary, write_json
 from cosim.runs.loop import run_scenario
 from cosim.runs.recorder import TRACK_COLUMNS
 from sumo_net import Scenario, build, load_scenario, resolve_scenario, scenario_to_toml
-
-
-def _json_default(value: object) -> object:
-    """JSON for numpy scalars and paths (``json.dumps(default=...)``)."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"cannot write {type(value).__name__} to JSON")
 
 
 def ensure_writable(out_dir: Path, force: bool) -> None:
@@ -67,9 +58,7 @@ def write_run(
         result.steps.to_parquet(tmp / "steps.parquet", index=False)
         result.tracks.to_parquet(tmp / "tracks.parquet", index=False)
         np.savez(tmp / "plan.npz", path=result.path, marks=result.marks)
-        (tmp / "summary.json").write_text(
-            json.dumps(result.summary, indent=2, default=_json_default) + "\n"
-        )
+        write_json(tmp / "summary.json", result.summary)  # strict JSON: null for inf/nan
         if result.raw is not None:
             # the scenario travels with its run: `parkcosim run DIR/scenario.toml` repeats it and
             # `parkcosim figures DIR` redraws the figures
@@ -109,7 +98,7 @@ def read_run(run_dir: Path) -> RunResult:
         if tracks_file.exists()
         else pd.DataFrame(columns=list(TRACK_COLUMNS))
     )
-    summary = json.loads((run_dir / "summary.json").read_text())
+    summary = read_summary(run_dir / "summary.json")
     path = np.zeros((0, 2))
     marks = np.zeros((0, 3))
     if (run_dir / "plan.npz").exists():

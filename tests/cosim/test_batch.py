@@ -270,14 +270,25 @@ def test_cli_batch_analyze_on_finished_runs(
 def test_compare_table_ratios() -> None:
     from cosim.cli.batch import compare_table
 
+    inf = float("inf")
     table = compare_table(
-        {"outcome": "reached_goal", "switches": 4, "jerk_rms_mps3": 2.0, "time_to_goal_s": 0.0},
-        {"outcome": "collision", "switches": 2, "jerk_rms_mps3": 3.0, "time_to_goal_s": 5.0},
-    )
+        {
+            "paper": {"outcome": "reached_goal", "switches": 4, "jerk_rms_mps3": 2.0,
+                      "time_to_goal_s": 0.0, "min_clearance_m": inf},
+            "smooth": {"outcome": "collision", "switches": 2, "jerk_rms_mps3": 3.0,
+                       "time_to_goal_s": 5.0, "min_clearance_m": 1.0},
+            "replan": {"outcome": "timeout", "switches": 6, "jerk_rms_mps3": None},
+        }
+    )  # fmt: skip
+    assert list(table.columns) == ["paper", "smooth", "replan", "smooth/paper", "replan/paper"]
     assert table.loc["switches", "smooth/paper"] == pytest.approx(0.5)
+    assert table.loc["switches", "replan/paper"] == pytest.approx(1.5)
     assert table.loc["jerk_rms_mps3", "smooth/paper"] == pytest.approx(1.5)
+    assert pd.isna(table.loc["jerk_rms_mps3", "replan/paper"])  # missing value
     assert pd.isna(table.loc["time_to_goal_s", "smooth/paper"])  # paper is 0
+    assert pd.isna(table.loc["min_clearance_m", "smooth/paper"])  # no ratio to infinity
     assert table.loc["outcome", "smooth"] == "collision"
+    assert table.loc["outcome", "replan"] == "timeout"
 
 
 @pytest.mark.sumo
