@@ -1,4 +1,4 @@
-"""``parkcosim analyze``, ``compare`` and ``batch``: metrics of runs, two policies side by side,
+"""``parkcosim analyze``, ``compare`` and ``batch``: metrics of runs, every policy side by side,
 and resumable batch runs. :func:`register` adds them to the ``parkcosim`` parser."""
 
 from __future__ import annotations
@@ -93,14 +93,17 @@ def compare_table(metrics: dict[str, dict[str, Any]], base: str = "paper") -> pd
     return pd.DataFrame(rows).set_index("metric")
 
 
+def _number(value: object) -> float:
+    """``value`` as a float, NaN unless it is an int or a float (booleans are not numbers here)."""
+    return (
+        float(value) if isinstance(value, int | float) and not isinstance(value, bool) else math.nan
+    )
+
+
 def _ratio(value: object, base: object) -> float:
-    numbers = [v for v in (value, base) if isinstance(v, int | float) and not isinstance(v, bool)]
-    if len(numbers) < 2:
-        return math.nan
-    a, b = float(value), float(base)  # type: ignore[arg-type]
-    if b == 0 or not (math.isfinite(a) and math.isfinite(b)):
-        return math.nan
-    return a / b
+    """``value / base``; NaN unless both are finite numbers and ``base`` is not 0."""
+    a, b = _number(value), _number(base)
+    return a / b if math.isfinite(a) and math.isfinite(b) and b != 0 else math.nan
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -108,6 +111,11 @@ def _compare(args: argparse.Namespace) -> int:
     from cosim.runs.batch import check_specs, run_batch
 
     specs = check_specs(args.scenario, ",".join(POLICIES), seed=args.seed)  # before any folder
+    if len({s.ref for s in specs}) != 1:
+        raise CosimError(
+            f"compare takes one scenario, {args.scenario!r} names several; compare them one by "
+            "one, or run 'parkcosim batch' on the list"
+        )
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="parkcosim-compare-"))
     try:
         report = run_batch(specs, out, workers=args.workers, progress=not args.quiet)

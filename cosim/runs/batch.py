@@ -125,6 +125,23 @@ def _scenario_entries(text: str) -> list[tuple[str, list[str], str]]:
     return [(item, refs, f"{item!r}: {why}" if why else "") for item, refs, why in entries]
 
 
+def parse_policies(text: str) -> list[str]:
+    """``"paper,smooth"`` -> ``["paper", "smooth"]``, each checked against :data:`POLICIES`."""
+    wanted, why = _policies(text)
+    if why:
+        raise BatchError(why)
+    return wanted
+
+
+def _policies(text: str) -> tuple[list[str], str]:
+    """The policies of a comma list, and why the list is bad (``""`` when it is not)."""
+    wanted = list(dict.fromkeys(p.strip() for p in text.split(",") if p.strip()))
+    unknown = [p for p in wanted if p not in POLICIES]
+    if unknown or not wanted:
+        return wanted, f"policies {unknown or text!r} unknown; use a comma list of {list(POLICIES)}"
+    return wanted, ""
+
+
 def _listing(what: str, bad: Sequence[str]) -> str:
     """One message with a line per bad entry."""
     head = f"{what} has {len(bad)} bad entr{'y' if len(bad) == 1 else 'ies'}"
@@ -157,24 +174,22 @@ def check_specs(
     :class:`BatchError` lists every bad entry, in the order given. What fails only while a run
     runs (a net that netconvert refuses, a run that raises) stays a ``failed/`` record.
     """
-    if resolve is None:
-        from sumo_net import resolve_scenario as resolve
+    from sumo_net import resolve_scenario
+
+    resolver = resolve_scenario if resolve is None else resolve
     bad: list[str] = []
     entries = _scenario_entries(scenarios)
     for item, refs, why in entries:
-        problems = [p for ref in refs if (p := _ref_problem(ref, resolve)) is not None]
+        problems = [p for ref in refs if (p := _ref_problem(ref, resolver)) is not None]
         if why or problems:
             more = len(problems) - 1
             tail = (
                 f" (and {more} more seed{'s' if more > 1 else ''} of the range)" if more > 0 else ""
             )
             bad.append(why or f"{item!r}: {problems[0]}{tail}")
-    wanted = list(dict.fromkeys(p.strip() for p in policies.split(",") if p.strip()))
-    unknown = [p for p in wanted if p not in POLICIES]
-    if unknown or not wanted:
-        bad.append(
-            f"policies {unknown or policies!r} unknown; use a comma list of {list(POLICIES)}"
-        )
+    wanted, why = _policies(policies)
+    if why:
+        bad.append(why)
     if bad:
         raise BatchError(_listing("the batch", bad))
     return make_specs(list(dict.fromkeys(r for _, refs, _ in entries for r in refs)), wanted, seed)

@@ -15,6 +15,8 @@ import pytest
 from cosim.cli import main
 from cosim.cli.main import check_display
 from cosim.errors import CosimError
+from cosim.runs.batch import BatchError, check_specs
+from sumo_net import ScenarioError
 
 BAD = [
     (["run", "e1", "--seed", "-3", "--out", "{tmp}/r"], "seed must be an integer >= 0"),
@@ -114,10 +116,11 @@ def test_a_refused_batch_leaves_an_existing_batch_folder_untouched(tmp_path, cap
     assert sorted(str(p) for p in out.rglob("*")) == dirs_before  # no temp files, no folders
 
 
-def test_compare_refuses_an_unknown_scenario_before_any_run(tmp_path, capsys):
-    code = main(["compare", "e9", "--out", str(tmp_path / "cmp"), "--quiet"])
+@pytest.mark.parametrize(("scenario", "needle"), [("e9", "'e9'"), ("e1,e2", "one scenario")])
+def test_compare_refuses_a_bad_scenario_before_any_run(tmp_path, capsys, scenario, needle):
+    code = main(["compare", scenario, "--out", str(tmp_path / "cmp"), "--quiet"])
     assert code == 2
-    assert "'e9'" in capsys.readouterr().err
+    assert needle in capsys.readouterr().err
     assert not (tmp_path / "cmp").exists()
 
 
@@ -143,3 +146,20 @@ def test_the_display_check_passes_where_sumo_gui_can_open_a_window() -> None:
     check_display({}, "win32")
     with pytest.raises(CosimError, match="DISPLAY"):
         check_display({"DISPLAY": ""}, "linux")
+
+
+def test_the_batch_check_asks_the_runs_resolver_so_any_generator_is_checked() -> None:
+    def resolve(ref: str) -> object:  # a generator "busy" that knows seeds 0..2
+        name, _, seed = ref.partition(":")
+        if name == "busy" and seed.isdigit() and int(seed) <= 2:
+            return ref
+        raise ScenarioError(f"scenario {ref!r} is unknown")
+
+    specs = check_specs("busy:0-2,busy:1", "paper", seed=4, resolve=resolve)
+    assert [s.run_id for s in specs] == [
+        "busy-0__paper__s4",
+        "busy-1__paper__s4",
+        "busy-2__paper__s4",
+    ]
+    with pytest.raises(BatchError, match=r"'busy:1-4': scenario 'busy:3' is unknown \(and 1 more"):
+        check_specs("busy:1-4", "paper", resolve=resolve)
