@@ -154,7 +154,7 @@ def _ref_problem(ref: str, resolve: Callable[[str], object]) -> str | None:
 
     try:
         resolve(ref)
-    except (ScenarioError, NetBuildError, OSError, ValueError) as exc:
+    except (ScenarioError, NetBuildError, OSError) as exc:  # what a user can get wrong
         return str(exc)
     return None
 
