@@ -32,6 +32,7 @@ class DriverRecord:
     fc_steer: float = 0.0  # [rad] the fuzzy avoider's own output
     fc_accel: float = 0.0  # [m/s^2]
     fc_fired: bool = True  # False: no fuzzy rule fired (the avoider's explicit brake)
+    behaviour: str = ""  # the driver's acting behaviour (cosim.drivers.behaviours.table)
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,8 @@ from cosim.drivers.base import Action, DriverRecord
 from cosim.drivers.plan import Plan, make_plan
 from cosim.world.observation import Context, Observation
 
+SCRIPT = "script"  # the behaviour column of a scripted run
+
 
 class PursuitDriver:
     """The field's path followed by pure pursuit; moving cars are ignored (no avoider).
@@ -31,14 +33,18 @@ class PursuitDriver:
         self.plan = make_plan(context.geometry, context.scenario, context.parked, context.config)
         self.timers = {"planner": self.plan.seconds, "controllers": 0.0}
         self.tracker = PurePursuit(params=context.vehicle)
-        self._action = Action(Command(0.0, 0.0), DriverRecord(mode="NN", reason="clear"))
+        self._action = Action(
+            Command(0.0, 0.0), DriverRecord(mode="NN", reason="clear", behaviour="pursuit")
+        )
 
     def act(self, obs: Observation) -> Action:
         """Pure pursuit at every controller tick, the last command in between."""
         if obs.control_tick and self.plan is not None:
             t_c = time.perf_counter()
             cmd, mark, _done = self.tracker.command(obs.ego, self.plan.marks)
-            record = DriverRecord(mark_index=mark, nn_steer=cmd.steer, nn_accel=cmd.accel)
+            record = DriverRecord(
+                mark_index=mark, nn_steer=cmd.steer, nn_accel=cmd.accel, behaviour="pursuit"
+            )
             self._action = Action(cmd, record, gear=self.tracker.gear)
             self.timers["controllers"] += time.perf_counter() - t_c
         return self._action
@@ -77,9 +83,10 @@ class ScriptedDriver:
     def act(self, obs: Observation) -> Action:
         """The next scripted command."""
         if self._i >= len(self.commands):
-            return Action(Command(obs.ego.steer, -self.brake), DriverRecord(reason="clear"))
+            brake = Command(obs.ego.steer, -self.brake)
+            return Action(brake, DriverRecord(reason="clear", behaviour=SCRIPT))
         item = self.commands[self._i]
         self._i += 1
         if isinstance(item, Action):
             return item
-        return Action(Command(float(item[0]), float(item[1])))
+        return Action(Command(float(item[0]), float(item[1])), DriverRecord(behaviour=SCRIPT))

@@ -42,6 +42,7 @@ STEP_COLUMNS = (
     "position_error",
     "heading_error",
     "gear",
+    "behaviour",
 )
 TRACK_COLUMNS = ("step", "t", "id", "x", "y", "psi", "speed", "parked")
 
@@ -87,6 +88,7 @@ class Recorder:
                 obs.position_error,
                 obs.heading_error,
                 action.gear,
+                r.behaviour,
             )
         )
         cars = obs.others
