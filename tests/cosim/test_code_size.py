@@ -31,9 +31,7 @@ def too_long(path: Path) -> list[str]:
 
 def modules(*skip: str) -> list[Path]:
     """The modules of ``cosim/``, less those in the top-level packages ``skip``."""
-    return [
-        p for p in sorted(COSIM.rglob("*.py")) if p.relative_to(COSIM).parts[0] not in skip
-    ]
+    return [p for p in sorted(COSIM.rglob("*.py")) if p.relative_to(COSIM).parts[0] not in skip]
 
 
 def test_no_function_or_class_in_cosim_is_too_long() -> None:

@@ -44,6 +44,7 @@ TRANSITIONS: dict[tuple[str, str], str] = {
     ("wait", "free"): "follow",
     ("wait", "standstill"): "wait",
     ("wait", "room"): "make_room",
+    ("stand", "guard"): "stand",
     ("stand", "blocked"): "wait",
     ("stand", "new_route"): "follow",
     ("stand", "rejoin"): "follow",
