@@ -12,8 +12,9 @@ The rule (vectorised over obstacles, prediction times and path points):
   window at that time. Its shape: its body rectangle where ``obstacles_heading`` and
   ``obstacles_size`` are given (kept at its present heading), else its bounding circle (the
   point within ``radius + width/2 + margin``). The circle of a 4.6 x 1.8 m car reaches 2.5 m to
-  its side, so a car driving in the other lane of a two-way aisle (3.6 m beside the ego's path in
-  ``random:11088``) was a conflict for its whole approach; its rectangle reaches 0.9 m;
+  its side, so it makes a car driving in the other lane of a two-way aisle (3.6 m beside the
+  ego's path) a conflict for its whole approach; its rectangle reaches 0.9 m
+  (``tests/cosim/test_blockers.py::test_a_car_in_the_other_lane_is_no_conflict``);
 - obstacles slower than ``stationary_speed`` (parked or waiting cars) are never conflicts: the
   static planner already routes around them.
 """

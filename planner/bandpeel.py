@@ -66,8 +66,8 @@ from planner import fastsolve as F
 from planner import solvers as S
 
 # regions solved one by one before giving up (the caller then solves unbanded): 41-74 on the
-# dense bench lots. The 50 000 "regions" of a refreshed field in random:9 (policy replan) were
-# one region that kept nothing and came back unchanged (see _Rounds._region); a safety net now
+# dense bench lots; a safety net against a region that keeps nothing and comes back unchanged
+# round after round (see _Rounds._region)
 MAX_REGIONS = 300
 #: A region's box of at least this many cells has its exp / log passes (``band_start``,
 #: ``band_accept``) on numba's threads, a row each (the same values).
@@ -203,11 +203,10 @@ def refresh_banded(
 
     It does tell when the estimate cannot be trusted: cars only ever raise W where they were
     added, so an estimate more than ``OVER`` above the old W somewhere over-estimates the new W
-    there or the field changed too much for the cut; then the unbanded solve runs at once. (In
-    ``random:9``, policy ``replan``, a car's sweep narrowed an aisle that the coarse grid
-    closed, the estimate lay up to 17.6 above the new W, and every banded refresh failed its
-    verification after 0.12 to 0.25 s of rounds; on the dense bench lots the estimate lies at
-    most 0.8 above W.)"""
+    there or the field changed too much for the cut; then the unbanded solve runs at once. (Where
+    a car's sweep narrows an aisle that the coarse grid then closes, the estimate can lie far
+    above the new W, and every banded refresh would fail its verification after its rounds; on
+    the dense bench lots the estimate lies at most 0.8 above W.)"""
 
     def unbanded() -> S.Solution:
         return F.solve_peeled_fast(problem, tol, max_iter, w0=w_old)
@@ -277,11 +276,10 @@ class _Rounds:
 
         A cut that leaves no cell to keep is dropped and the region solved whole (``cut``
         False): where the estimate jumps (its coarse grid closes a passage the fine grid has:
-        a fine cell next to the region's highest boundary value estimated 33 deeper than that
-        value, in a refreshed field of ``random:9``) it can cut off every cell near the highest
-        boundary values; the region then kept nothing and came back unchanged, round after
-        round (50 000 rounds before ``MAX_REGIONS``). Uncut, the cell next to the highest
-        boundary value has V >= 1/4: every region keeps at least one cell."""
+        a fine cell next to the region's highest boundary value can be estimated 33 deeper than
+        that value) it can cut off every cell near the highest boundary values; the region then
+        keeps nothing and comes back unchanged, round after round. Uncut, the cell next to the
+        highest boundary value has V >= 1/4: every region keeps at least one cell."""
         h, wd = sub.shape
         sw = self.w[j0 : j0 + h, i0 : i0 + wd]
         se = self.w_est[j0 : j0 + h, i0 : i0 + wd]

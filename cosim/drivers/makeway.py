@@ -23,7 +23,8 @@ from planner import CarShape, FootprintChecker
 # offsets of the candidate poses from the ego's own: along its axis [m], across it [m], and
 # turned [rad]; the search drives to the first reachable of the cheapest. Across, 0.5 m apart:
 # beside the way of a car in the other lane, a 6.1 m aisle leaves a band 0.4 m wide for the
-# ego's centre that 1 m steps missed (random:13089)
+# ego's centre that 1 m steps miss (pinned by
+# test_the_ego_makes_room_for_the_waiting_cars_ahead_when_it_cannot_for_all)
 ALONG = tuple(float(a) for a in np.arange(-10.0, 10.01, 1.0))
 ACROSS = tuple(float(a) for a in np.arange(-10.0, 10.01, 0.5))
 TURN = (0.0, -0.4, 0.4, -0.8, 0.8, -1.2, 1.2, math.pi)

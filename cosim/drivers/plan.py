@@ -368,9 +368,10 @@ def route_checker(
         # avoidance left it partly off the paved area, inside the lot's outline): where it stands
         # is free, or it would have collided; free those cells, so that it can drive away
         # Beyond the grid the checker counts everything as occupied, and no cell there can be
-        # freed: a car standing nearer the lot's edge than the margin (the stopping check stood
-        # random:5026's 0.04 m from it) could never start. So the grid gets a ring of occupied
-        # cells first, wide enough for the rectangle grown by START_GROW and the margin.
+        # freed: a car standing nearer the lot's edge than the margin (the stopping check may
+        # stand it 0.04 m from it) could never start. So the grid gets a ring of occupied cells
+        # first, wide enough for the rectangle grown by START_GROW and the margin (pinned by
+        # test_a_car_standing_nearer_the_grids_edge_than_every_margin_can_start).
         ring = int(math.ceil((START_GROW + checker.margin) / obstacles.resolution)) + 1
         res, (ox, oy) = obstacles.resolution, obstacles.origin
         ringed = OccupancyGrid(

@@ -90,7 +90,7 @@ def ahead_on_route(state: DriverState, metres: float) -> tuple[float, float, flo
     return float(x), float(y), float(psi)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def e1_context(tmp_path_factory: pytest.TempPathFactory) -> Context:
     """e1's lot as netconvert builds it, with no parked cars (nothing simulated)."""
     scenario = builtin_scenario("e1")
@@ -111,7 +111,7 @@ def e1_context(tmp_path_factory: pytest.TempPathFactory) -> Context:
     )
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def e1_driver(e1_context: Context) -> PaperDriver:
     """The paper driver (policy ``smooth``) reset on e1's empty lot; tests take copies."""
     driver = PaperDriver(policy="smooth")
