@@ -35,8 +35,8 @@ class RunConfig:
     # (a route planned at full lock cannot be recovered once the car is off it)
     plan_steer_share: float = 0.85
     # [m/s] fastest forward speed on a searched manoeuvre where it passes close to a parked car
-    # (it may pass 0.05 m from one; more room, faster: drivers.paper.MANOEUVRE_*; reverse is
-    # slower already, TrackerConfig.reverse_speed)
+    # (it may pass 0.05 m from one; more room, faster: drivers.behaviours.drive.MANOEUVRE_*;
+    # reverse is slower already, TrackerConfig.reverse_speed)
     manoeuvre_speed: float = 1.0
     mark_spacing: float = 2.0  # [m] between orientation marks
     horizon: float = 6.0  # [s] conflict prediction horizon

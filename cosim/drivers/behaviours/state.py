@@ -24,7 +24,7 @@ from cosim.drivers.base import Action
 from cosim.drivers.plan import Plan
 from cosim.drivers.refresh import FieldRefresher
 from cosim.world.observation import Context
-from planner import CarShape, FootprintChecker
+from planner import CarShape, Field, FootprintChecker
 
 
 @dataclass
@@ -51,7 +51,7 @@ class DriverState:
     avoider: FuzzyAvoider
     supervisor: Supervisor
     plan: Plan
-    base_field: object  # the field of the parked cars alone (policy replan refreshes from it)
+    base_field: Field  # the field of the parked cars alone (policy replan refreshes from it)
     refresher: FieldRefresher | None
     walls: np.ndarray  # the lot's wall segments, those of the stopping check
     car: CarShape  # the car's body for the stopping check
