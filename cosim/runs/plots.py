@@ -28,6 +28,23 @@ if TYPE_CHECKING:
     from sumo_net import LotGeometry
 
 MODE_COLOURS = {"NN": "tab:blue", "blend": "tab:purple", "FC": "tab:orange"}
+PARKED_COLOUR = "#3b4a63"  # parked cars: filled slate, apart from the moving users' lines
+# How each kind of moving road user is drawn: the tracks' ``kind`` column (``car`` where the
+# column is absent) picks the colour, the legend label and the body (length, width [m]) drawn at
+# its last position. A new kind is one more entry here.
+ROAD_USER_STYLES: dict[str, tuple[str, str, tuple[float, float]]] = {
+    "car": ("tab:green", "moving cars (last position filled)", (4.5, 1.8)),
+}
+
+
+def _legend_outside(ax: Axes, ncol: int = 4, fontsize: float = 8) -> None:
+    """The legend under the axes, below the x tick labels and label, so it never covers the lot.
+
+    The gap is in font sizes (``borderaxespad``), not in axes fractions, so a flat lot's short
+    axes leave the same room for the x label as a square one's.
+    """
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), borderaxespad=5.0, ncol=ncol,
+              fontsize=fontsize, frameon=False)  # fmt: skip
 
 
 def _lot(ax: Axes, geometry: LotGeometry, parked: np.ndarray, goal_bay: str | None = None) -> None:
@@ -54,7 +71,14 @@ def _lot(ax: Axes, geometry: LotGeometry, parked: np.ndarray, goal_bay: str | No
         )
     if len(parked):
         ax.add_collection(
-            PolyCollection(list(parked), facecolors="0.25", edgecolors="k", lw=0.5, zorder=2)
+            PolyCollection(
+                list(parked),
+                facecolors=PARKED_COLOUR,
+                edgecolors="k",
+                lw=0.5,
+                zorder=2,
+                label="parked cars (at the start)",
+            )
         )
     if geometry.obstacles:  # a free area's polygons, a lot's kerbed islands
         ax.add_collection(
@@ -139,7 +163,7 @@ def _sensed_figure(
     ax.plot(*start, "o", color="tab:red", ms=9, label="start S")
     ax.plot(*goal, "*", color="green", ms=14, label="goal G")
     ax.set_title("Sensed car park: bays, parked cars, start and goal (cf. paper Fig. 4)")
-    ax.legend(loc="upper right")
+    _legend_outside(ax)
     return _save(fig, out / "sensed_car_park.png")
 
 
@@ -171,7 +195,7 @@ def _potential_figure(
         f"Harmonic potential field ({field.method}, {grid.shape[1]}×{grid.shape[0]} cells, "
         f"{field.seconds:.2f} s) with path and marks (cf. Figs. 1, 5)"
     )
-    ax.legend(loc="upper right")
+    _legend_outside(ax)
     return _save(fig, out / "potential_field.png")
 
 
@@ -242,7 +266,7 @@ def _path_figure(
     ax.plot(*start, "o", color="tab:red", ms=9, label="S")
     ax.plot(*goal, "*", color="green", ms=14, label="G")
     ax.set_title(f"Computed path from S to G, {len(marks)} orientation marks (cf. Fig. 6)")
-    ax.legend(loc="upper right")
+    _legend_outside(ax)
     return _save(fig, out / "path.png")
 
 
@@ -270,16 +294,13 @@ def _navigation_figure(
     _lot(ax, geometry, parked, goal_bay)
     ax.plot(result.path[:, 0], result.path[:, 1], "--", color="0.4", lw=1.2, label="planned path")
     ax.plot(result.marks[:, 0], result.marks[:, 1], "o", color="0.4", ms=2.5)
-    for _vid, g in tracks[~tracks["parked"]].groupby("id", sort=True):
-        ax.plot(g["x"], g["y"], color="tab:green", lw=1.5, alpha=0.8)
-        ax.plot(g["x"].iloc[-1], g["y"].iloc[-1], "s", color="tab:green", ms=5)
+    _road_users(ax, tracks)
     pts = steps[["x", "y"]].to_numpy()
     segs = np.stack([pts[:-1], pts[1:]], axis=1)
     colours = [MODE_COLOURS.get(m, "k") for m in steps["mode"].astype(str).to_numpy()[:-1]]
     ax.add_collection(LineCollection(list(segs), colors=colours, lw=2.8, zorder=4))
     for mode, colour in MODE_COLOURS.items():
         ax.plot([], [], color=colour, lw=3, label=f"ego: {mode}")
-    ax.plot([], [], color="tab:green", lw=1.5, label="other cars")
     _gear_marks(ax, steps, result.summary)
     _goal_zoom(zoom, steps, result, geometry, parked, goal_bay)
     s = result.summary
@@ -288,8 +309,37 @@ def _navigation_figure(
         f"{s['switches']} switches, min clearance {s['min_clearance_m']:.2f} m to cars, "
         f"{s.get('min_boundary_clearance_m', math.nan):.2f} m to walls (cf. Figs. 7, 11)"
     )
-    ax.legend(loc="upper right", fontsize=8)
+    _legend_outside(ax, ncol=5)
     return _save(fig, out / "navigation.png")
+
+
+def _road_users(ax: Axes, tracks: pd.DataFrame, *, legend: bool = True) -> None:
+    """Every moving road user's track, and its body filled at its last position, in the style
+    of its kind (``ROAD_USER_STYLES``); parked cars are the lot's (``_lot``)."""
+    moving = tracks[~tracks["parked"]]
+    kinds = moving["kind"] if "kind" in moving else np.full(len(moving), "car")
+    for kind, users in moving.groupby(np.asarray(kinds), sort=True):
+        colour, label, (length, width) = ROAD_USER_STYLES.get(
+            str(kind), ("tab:brown", str(kind), (0.5, 0.5))
+        )
+        for _vid, g in users.groupby("id", sort=True):
+            ax.plot(g["x"], g["y"], color=colour, lw=1.5, alpha=0.8, zorder=3)
+        last = users.groupby("id", sort=True).tail(1)
+        bodies = rectangles(
+            last[["x", "y"]].to_numpy(), last["psi"].to_numpy(),
+            np.full(len(last), length), np.full(len(last), width),
+        )  # fmt: skip
+        ax.add_collection(
+            PolyCollection(
+                list(bodies),
+                facecolors=colour,
+                edgecolors="k",
+                lw=0.6,
+                alpha=0.85,
+                zorder=3,
+                label=label if legend else None,
+            )  # fmt: skip
+        )
 
 
 def _ego_rectangle(x: float, y: float, psi: float, summary: dict[str, Any]) -> np.ndarray:
@@ -347,6 +397,7 @@ def _goal_zoom(
     """A zoom on the ego's final pose: the manoeuvre, its gears, the body at the end."""
     end = steps[["x", "y"]].to_numpy()[-1]
     _lot(ax, geometry, parked, goal_bay)
+    _road_users(ax, result.tracks, legend=False)
     ax.plot(result.path[:, 0], result.path[:, 1], "--", color="0.4", lw=1.0)
     colours = [MODE_COLOURS.get(m, "k") for m in steps["mode"].astype(str).to_numpy()[:-1]]
     pts = steps[["x", "y"]].to_numpy()
@@ -379,9 +430,9 @@ def _controls_figure(result: RunResult, out: Path) -> Path:
             color="tab:red",
             alpha=0.15,
             step="post",
-            label="moving obstacle on the path",
+            label="moving obstacle\non the path",
         )
-        axes[0].legend(loc="upper right", fontsize=8)
+        axes[0].legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
     axes[1].plot(k, steps["steer"], color="tab:blue")
     axes[1].set_ylabel("turning angle [rad]")
     axes[2].plot(k, steps["accel"], color="tab:blue")
@@ -419,6 +470,6 @@ def _rects_from_tracks(rows: pd.DataFrame) -> np.ndarray:
 def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # keeps the legends outside the axes
     plt.close(fig)
     return path
