@@ -37,14 +37,19 @@ ROAD_USER_STYLES: dict[str, tuple[str, str, tuple[float, float]]] = {
 }
 
 
-def _legend_outside(ax: Axes, ncol: int = 4, fontsize: float = 8) -> None:
+def _legend_outside(
+    ax: Axes, ncol: int = 4, fontsize: float = 8, background: str | None = None
+) -> None:
     """The legend under the axes, below the x tick labels and label, so it never covers the lot.
 
     The gap is in font sizes (``borderaxespad``), not in axes fractions, so a flat lot's short
-    axes leave the same room for the x label as a square one's.
+    axes leave the same room for the x label as a square one's. ``background`` fills the
+    legend's box (for light lines, drawn over a dark field, that white paper would hide).
     """
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), borderaxespad=5.0, ncol=ncol,
-              fontsize=fontsize, frameon=False)  # fmt: skip
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), borderaxespad=6.0, ncol=ncol,
+              fontsize=fontsize, frameon=background is not None,
+              facecolor=background or "white", framealpha=1.0,
+              labelcolor="white" if background else None)  # fmt: skip
 
 
 def _lot(ax: Axes, geometry: LotGeometry, parked: np.ndarray, goal_bay: str | None = None) -> None:
@@ -195,7 +200,7 @@ def _potential_figure(
         f"Harmonic potential field ({field.method}, {grid.shape[1]}×{grid.shape[0]} cells, "
         f"{field.seconds:.2f} s) with path and marks (cf. Figs. 1, 5)"
     )
-    _legend_outside(ax)
+    _legend_outside(ax, background="0.35")
     return _save(fig, out / "potential_field.png")
 
 
