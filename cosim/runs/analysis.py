@@ -61,7 +61,7 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "made_way",
 )
 
-#: metric name -> (unit, formula / definition). The README table is generated from this.
+#: metric name -> (unit, formula / definition). The table of docs/metrics.md is generated from this.
 METRIC_DOCS: dict[str, tuple[str, str]] = {
     "steps": ("-", "n, number of logged controller steps"),
     "duration_s": ("s", "t_{n-1} - t_0 + dt (dt = median step period)"),
@@ -377,7 +377,7 @@ def policy_summary(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def metric_docs_markdown() -> str:
-    """The metric table (name, unit, formula) as Markdown, for the README."""
+    """The metric table (name, unit, formula) as Markdown, for docs/metrics.md."""
     lines = ["| metric | unit | definition |", "|---|---|---|"]
     for name, (unit, formula) in METRIC_DOCS.items():
         lines.append(f"| `{name}` | {unit} | {formula.replace('|', '&#124;')} |")

@@ -139,3 +139,10 @@ def test_the_docs_example_runs(page: str, index: int, code: str, capsys) -> None
     exec(compile(code, where, "exec"), namespace)
     if "print(" in code:
         assert capsys.readouterr().out.strip(), f"{where} printed nothing"
+
+
+def test_the_metrics_page_holds_the_table_the_code_generates() -> None:
+    from cosim.runs.analysis import metric_docs_markdown
+
+    page = (DOCS / "metrics.md").read_text(encoding="utf-8")
+    assert metric_docs_markdown() in page, "regenerate docs/metrics.md from METRIC_DOCS"
