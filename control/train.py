@@ -698,7 +698,8 @@ def train(
                 "train_seconds": round(seconds, 1),
                 "metrics": metrics,
             }
-            out.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
+            text = json.dumps(_strict_json(meta), indent=2, allow_nan=False)
+            out.with_suffix(".json").write_text(text + "\n")
             result.weights = out
         return result
     finally:
@@ -791,3 +792,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+def _strict_json(value: Any) -> Any:
+    """``value`` with every non-finite float as ``None`` (strict JSON has no NaN or Infinity),
+    recursively through dicts, lists and tuples; the tracker's metadata holds nothing else."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _strict_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_strict_json(v) for v in value]
+    return value
