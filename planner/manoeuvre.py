@@ -264,11 +264,114 @@ def plan_manoeuvre(
     use = goal_arr[free_goals]
     index = np.flatnonzero(free_goals)
     fc, fgeo, goff = _field_terms(field, cost_to_go, use, checker)
+    fterms = (fc, fgeo)
+    try:
+        return _search(s, use, index, goff, fterms, checker, car, cfg, t0, field is not None)
+    except NoPathError as exc:
+        failed = exc
+    # an end shut in a pocket the primitives cannot leave: the lattice is too coarse for the room
+    start_shut = _shut_in(s, use[0], checker, car, cfg)
+    shut = [g for g in range(len(use)) if _shut_in(use[g], s, checker, car, cfg)]
+    if not (start_shut or shut):
+        raise failed
+    for finer in FINER_LATTICES:
+        fine = replace(cfg, **finer)
+        if _window_cells(s, use, checker, fine) > MAX_LATTICE:
+            continue
+        try:
+            if start_shut or len(shut) < len(use):
+                return _search(
+                    s, use, index, goff, fterms, checker, car, fine, t0, field is not None
+                )
+        except NoPathError as exc:
+            failed = exc
+        if shut and not start_shut:
+            try:
+                return _out_of_shut_goals(s, use, index, shut, checker, car, fine, t0)
+            except NoPathError as exc:
+                failed = exc
+    raise failed
+
+
+POCKET = 200  # expansions: a search that exhausts its lattice within these is shut in
+
+
+def _shut_in(a: NDArray, b: NDArray, checker, car, cfg: SearchConfig) -> bool:
+    """Does a search from pose ``a`` (towards ``b``, unguided) exhaust its lattice within
+    ``POCKET`` expansions? Then ``a`` stands in a pocket a few primitives wide: closer to
+    obstacles than the primitives' length lets them turn (TPCAP Case20 starts 0.15 m from an
+    obstacle; tests/planner/test_shut_in.py)."""
+    probe = replace(cfg, max_expansions=POCKET, separate_goals=False)
+    state = _setup(a, b[None], np.zeros(1), _NO_FIELD, checker, car, probe, False)
+    while (status := _advance(state, checker, POCKET)) == H.RUNNING:
+        pass
+    return status == H.EXHAUSTED
+
+
+def _search(s, use, index, goff, fterms, checker, car, cfg, t0, use_field) -> Manoeuvre:
+    """The lattice search to the goals ``use`` (one search, or one per goal)."""
     if not cfg.separate_goals or len(use) == 1:
-        state = _setup(s, use, goff, (fc, fgeo), checker, car, cfg, field is not None)
+        state = _setup(s, use, goff, fterms, checker, car, cfg, use_field)
         _run(state, checker, cfg, t0)
         return state.result(index, checker, t0)
-    return _each_goal(s, use, index, goff, (fc, fgeo), checker, car, cfg, t0, field is not None)
+    return _each_goal(s, use, index, goff, fterms, checker, car, cfg, t0, use_field)
+
+
+#: Finer lattices, coarse to fine, for a manoeuvre one of whose ends is shut in a pocket the
+#: search's primitives cannot leave (a start closer to an obstacle than a primitive's length lets
+#: it turn, a slot barely longer than the car): shorter primitives on smaller cells and heading
+#: bins. The window shrinks with the cell so that the lattice stays within ``MAX_LATTICE`` bins.
+FINER_LATTICES: tuple[dict[str, Any], ...] = (
+    {"step": 0.3, "cell": 0.15, "heading_bins": 144},  # [m], [m]
+    {"step": 0.1, "cell": 0.05, "heading_bins": 360, "window": 2.0},  # [m], [m], [m]
+)
+MAX_LATTICE = 40_000_000  # bins of a finer lattice (an int32 and a bool each)
+
+
+def _window_cells(s, goals, checker, cfg) -> int:
+    """Bins of the lattice of a search between ``s`` and ``goals`` under ``cfg``."""
+    pts = np.vstack([s[None, :2], goals[:, :2]])
+    xmin, xmax, ymin, ymax = checker.grid.extent
+    lo = np.maximum(pts.min(axis=0) - cfg.window, (xmin, ymin))
+    hi = np.minimum(pts.max(axis=0) + cfg.window, (xmax, ymax))
+    n = np.maximum(np.ceil((hi - lo) / cfg.cell), 1)
+    return int(n[0] * n[1] * cfg.heading_bins)
+
+
+def _out_of_shut_goals(s, use, index, shut, checker, car, cfg, t0) -> Manoeuvre:
+    """A manoeuvre into one of the goals ``shut`` (indices into ``use``), searched the other
+    way: from the goal out to the start, then driven in reverse order (a car moves the same
+    poses either way, each leg in the other gear). The tight end is then where the search
+    starts, at the exact goal pose, and the open end is closed by an exact Reeds-Shepp expansion
+    at the start (the tolerances are made tiny). The shortest over the goals wins."""
+    out = replace(cfg, pos_tol=1e-6, heading_tol=1e-6, separate_goals=False)  # [m], [rad]
+    best: Manoeuvre | None = None
+    reasons = []
+    for g in shut:
+        try:
+            state = _setup(use[g], s[None], np.zeros(1), _NO_FIELD, checker, car, out, False)
+            _run(state, checker, out, t0)
+        except NoPathError as exc:
+            reasons.append(f"out of goal {int(index[g])}: {exc}")
+            continue
+        m = _reversed(state.result(index[g : g + 1], checker, t0), int(index[g]))
+        best = m if best is None or m.length < best.length else best
+    if best is None:
+        raise NoPathError("; ".join(reasons))
+    return replace(best, seconds=time.perf_counter() - t0)
+
+
+_NO_FIELD = (np.full((1, 1), np.inf), np.array([0.0, 0.0, 1.0]))
+
+
+def _reversed(m: Manoeuvre, goal_index: int) -> Manoeuvre:
+    """``m`` driven backwards: its poses in reverse order, each step in the other gear."""
+    poses = m.poses[::-1].copy()
+    gear = np.empty_like(m.gear)
+    gear[1:] = -m.gear[1:][::-1]
+    gear[0] = gear[1] if len(gear) > 1 else m.gear[0]
+    cusps = np.flatnonzero(gear[2:] != gear[1:-1]) + 1 if len(gear) > 2 else np.zeros(0, int)
+    return replace(m, poses=poses, gear=gear, cusps=cusps.astype(np.int64), goal_index=goal_index)
 
 
 def _each_goal(s, use, index, goff, fterms, checker, car, cfg, t0, use_field) -> Manoeuvre:
