@@ -293,7 +293,7 @@ def plan_manoeuvre(
     raise failed
 
 
-POCKET = 200  # expansions: a search that exhausts its lattice within these is shut in
+POCKET = 1000  # expansions: a search that exhausts its lattice within these is shut in
 
 
 def _shut_in(a: NDArray, b: NDArray, checker, car, cfg: SearchConfig) -> bool:
