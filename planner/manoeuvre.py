@@ -179,17 +179,24 @@ def _goals(goals: ArrayLike | Sequence[ArrayLike]) -> NDArray[np.float64]:
 
 def _window(start: NDArray, goals: NDArray, checker: FootprintChecker, cfg: SearchConfig):
     """Lower-left corner (x0, y0) and lattice size (nbx, nby) of the search window."""
-    pts = np.vstack([start[None, :2], goals[:, :2]])
-    xmin, xmax, ymin, ymax = checker.grid.extent
-    lo = np.maximum(pts.min(axis=0) - cfg.window, (xmin, ymin))
-    hi = np.minimum(pts.max(axis=0) + cfg.window, (xmax, ymax))
-    n = np.maximum(np.ceil((hi - lo) / cfg.cell).astype(int), 1)
+    lo, n = _window_box(start, goals, checker, cfg)
     if n[0] * n[1] * cfg.heading_bins > 60_000_000:
+        hi = lo + n * cfg.cell
         raise PlannerError(
             f"search window of {hi[0] - lo[0]:.0f} x {hi[1] - lo[1]:.0f} m is too large for "
             f"cell={cfg.cell} m; plan between nearer poses or use a coarser cell"
         )
     return lo, n
+
+
+def _window_box(start: NDArray, goals: NDArray, checker: FootprintChecker, cfg: SearchConfig):
+    """Lower-left corner and cells (nbx, nby) of the box ``cfg.window`` round start and goals,
+    within the grid."""
+    pts = np.vstack([start[None, :2], goals[:, :2]])
+    xmin, xmax, ymin, ymax = checker.grid.extent
+    lo = np.maximum(pts.min(axis=0) - cfg.window, (xmin, ymin))
+    hi = np.minimum(pts.max(axis=0) + cfg.window, (xmax, ymax))
+    return lo, np.maximum(np.ceil((hi - lo) / cfg.cell).astype(int), 1)
 
 
 def _parameters(car: CarShape, cfg: SearchConfig, lo, n, use_field: bool):
@@ -270,29 +277,24 @@ def plan_manoeuvre(
     except NoPathError as exc:
         failed = exc
     # an end shut in a pocket the primitives cannot leave: the lattice is too coarse for the room
-    start_shut = _shut_in(s, use[0], checker, car, cfg)
-    shut = [g for g in range(len(use)) if _shut_in(use[g], s, checker, car, cfg)]
-    if not (start_shut or shut):
+    if not (
+        _shut_in(s, use[0], checker, car, cfg)
+        or any(_shut_in(g, s, checker, car, cfg) for g in use)
+    ):
         raise failed
     for finer in FINER_LATTICES:
         fine = replace(cfg, **finer)
-        if _window_cells(s, use, checker, fine) > MAX_LATTICE:
+        _lo, n = _window_box(s, use, checker, fine)
+        if n[0] * n[1] * fine.heading_bins > MAX_LATTICE:
             continue
         try:
-            if start_shut or len(shut) < len(use):
-                return _search(
-                    s, use, index, goff, fterms, checker, car, fine, t0, field is not None
-                )
+            return _search(s, use, index, goff, fterms, checker, car, fine, t0, field is not None)
         except NoPathError as exc:
             failed = exc
-        if shut and not start_shut:
-            try:
-                return _out_of_shut_goals(s, use, index, shut, checker, car, fine, t0)
-            except NoPathError as exc:
-                failed = exc
     raise failed
 
 
+_NO_FIELD = (np.full((1, 1), np.inf), np.array([0.0, 0.0, 1.0]))  # no cost-to-go array
 POCKET = 1000  # expansions: a search that exhausts its lattice within these is shut in
 
 
@@ -326,52 +328,6 @@ FINER_LATTICES: tuple[dict[str, Any], ...] = (
     {"step": 0.1, "cell": 0.05, "heading_bins": 360, "window": 2.0},  # [m], [m], [m]
 )
 MAX_LATTICE = 40_000_000  # bins of a finer lattice (an int32 and a bool each)
-
-
-def _window_cells(s, goals, checker, cfg) -> int:
-    """Bins of the lattice of a search between ``s`` and ``goals`` under ``cfg``."""
-    pts = np.vstack([s[None, :2], goals[:, :2]])
-    xmin, xmax, ymin, ymax = checker.grid.extent
-    lo = np.maximum(pts.min(axis=0) - cfg.window, (xmin, ymin))
-    hi = np.minimum(pts.max(axis=0) + cfg.window, (xmax, ymax))
-    n = np.maximum(np.ceil((hi - lo) / cfg.cell), 1)
-    return int(n[0] * n[1] * cfg.heading_bins)
-
-
-def _out_of_shut_goals(s, use, index, shut, checker, car, cfg, t0) -> Manoeuvre:
-    """A manoeuvre into one of the goals ``shut`` (indices into ``use``), searched the other
-    way: from the goal out to the start, then driven in reverse order (a car moves the same
-    poses either way, each leg in the other gear). The tight end is then where the search
-    starts, at the exact goal pose, and the open end is closed by an exact Reeds-Shepp expansion
-    at the start (the tolerances are made tiny). The shortest over the goals wins."""
-    out = replace(cfg, pos_tol=1e-6, heading_tol=1e-6, separate_goals=False)  # [m], [rad]
-    best: Manoeuvre | None = None
-    reasons = []
-    for g in shut:
-        try:
-            state = _setup(use[g], s[None], np.zeros(1), _NO_FIELD, checker, car, out, False)
-            _run(state, checker, out, t0)
-        except NoPathError as exc:
-            reasons.append(f"out of goal {int(index[g])}: {exc}")
-            continue
-        m = _reversed(state.result(index[g : g + 1], checker, t0), int(index[g]))
-        best = m if best is None or m.length < best.length else best
-    if best is None:
-        raise NoPathError("; ".join(reasons))
-    return replace(best, seconds=time.perf_counter() - t0)
-
-
-_NO_FIELD = (np.full((1, 1), np.inf), np.array([0.0, 0.0, 1.0]))
-
-
-def _reversed(m: Manoeuvre, goal_index: int) -> Manoeuvre:
-    """``m`` driven backwards: its poses in reverse order, each step in the other gear."""
-    poses = m.poses[::-1].copy()
-    gear = np.empty_like(m.gear)
-    gear[1:] = -m.gear[1:][::-1]
-    gear[0] = gear[1] if len(gear) > 1 else m.gear[0]
-    cusps = np.flatnonzero(gear[2:] != gear[1:-1]) + 1 if len(gear) > 2 else np.zeros(0, int)
-    return replace(m, poses=poses, gear=gear, cusps=cusps.astype(np.int64), goal_index=goal_index)
 
 
 def _each_goal(s, use, index, goff, fterms, checker, car, cfg, t0, use_field) -> Manoeuvre:
