@@ -27,8 +27,8 @@ Planners:
 Printed per case and planner: success, planning time [s], path length [m], cusps (gear
 changes), steering reversals (the sign of curvature flipping between two turns) and the
 trajectory's duration [s] under the TPCAP limits (|v| <= 2.5 m/s, |a| <= 1 m/s^2, steering rate
-<= 0.5 rad/s, a stop at each cusp; see ``duration``); then per planner the successes and the
-medians over the cases every planner solved. ``--markdown`` prints the tables as markdown.
+<= 0.5 rad/s, a stop at each cusp; see ``duration``); then per OMPL planner its successes and
+its medians beside ours over the cases both solved. ``--markdown`` prints the tables as markdown.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def gears(poses: np.ndarray) -> np.ndarray:
     along the heading."""
     d = np.diff(poses[:, :2], axis=0)
     along = d[:, 0] * np.cos(poses[:-1, 2]) + d[:, 1] * np.sin(poses[:-1, 2])
-    g = np.sign(along).astype(int)
+    g = np.where(np.abs(along) > 1e-6, np.sign(along), 0).astype(int)
     for k in range(len(g)):  # a step that does not move keeps the gear it is in
         if g[k] == 0:
             g[k] = g[k - 1] if k else 1
@@ -278,16 +278,26 @@ def _row(case: str, name: str, r: Result) -> list[str]:
 HEAD = ["case", "planner", "found", "time [s]", "length [m]", "cusps", "steer rev.", "duration [s]"]
 
 
-def print_table(rows: list[list[str]], markdown: bool) -> None:
-    """Rows as aligned text or as a markdown table."""
+def _medians(rs: list[Result]) -> list[str]:
+    """Medians of time, length, cusps, steering reversals and duration over ``rs``."""
+    if not rs:
+        return ["", "", "", "", ""]
+    med = [statistics.median(getattr(r, f) for r in rs)
+           for f in ("seconds", "length", "cusps", "reversals", "duration")]  # fmt: skip
+    return [f"{med[0]:.2f}", f"{med[1]:.1f}", f"{med[2]:.1f}", f"{med[3]:.1f}", f"{med[4]:.1f}"]
+
+
+def print_table(rows: list[list[str]], markdown: bool, head: list[str] | None = None) -> None:
+    """Rows as aligned text or as a markdown table (columns ``head``, default HEAD)."""
+    head = head or HEAD
     if markdown:
-        print("| " + " | ".join(HEAD) + " |")
-        print("|" + "|".join("---" for _ in HEAD) + "|")
+        print("| " + " | ".join(head) + " |")
+        print("|" + "|".join("---" for _ in head) + "|")
         for r in rows:
             print("| " + " | ".join(r) + " |")
         return
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(HEAD)]
-    for r in [HEAD, *rows]:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
+    for r in [head, *rows]:
         print("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)))
 
 
@@ -316,24 +326,21 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print_table(rows, args.markdown)
     print()
-    both = [n for n in numbers if all(results[n][k].ok for k in PLANNERS)]
+    head = ["planner", "found", "both found", "time [s]", "length [m]", "cusps", "steer rev.",
+            "duration [s]"]  # fmt: skip
     summary = []
-    for name in PLANNERS:
-        ok = sum(results[n][name].ok for n in numbers)
-        med = [statistics.median(getattr(results[n][name], f) for n in both) if both else math.nan
-               for f in ("seconds", "length", "cusps", "reversals", "duration")]  # fmt: skip
-        summary.append([name, f"{ok}/{len(numbers)}", f"{med[0]:.2f}", f"{med[1]:.1f}",
-                        f"{med[2]:.1f}", f"{med[3]:.1f}", f"{med[4]:.1f}"])  # fmt: skip
-    print(f"medians over the {len(both)} cases every planner solved")
-    head = ["planner", "found", "time [s]", "length [m]", "cusps", "steer rev.", "duration [s]"]
-    if args.markdown:
-        print("| " + " | ".join(head) + " |")
-        print("|" + "|".join("---" for _ in head) + "|")
-        for r in summary:
-            print("| " + " | ".join(r) + " |")
-    else:
-        for r in [head, *summary]:
-            print("  ".join(f"{c:>12}" for c in r))
+    for name in PLANNERS[2:]:
+        both = [n for n in numbers if results[n][name].ok and results[n]["ours"].ok]
+        for who in ("ours", name):
+            ok = sum(results[n][who].ok for n in numbers)
+            label = f"{who} (vs {name})" if who == "ours" else who
+            meds = _medians([results[n][who] for n in both])
+            summary.append([label, f"{ok}/{len(numbers)}", str(len(both)), *meds])
+    for name in PLANNERS[:2]:
+        ok = [results[n][name] for n in numbers if results[n][name].ok]
+        summary.append([f"{name} (all it found)", f"{len(ok)}/{len(numbers)}", "", *_medians(ok)])
+    print("medians: each OMPL planner beside ours over the cases both found")
+    print_table(summary, args.markdown, head)
     return 0
 
 
