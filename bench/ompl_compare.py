@@ -28,7 +28,9 @@ Printed per case and planner: success, planning time [s], path length [m], cusps
 changes), steering reversals (the sign of curvature flipping between two turns) and the
 trajectory's duration [s] under the TPCAP limits (|v| <= 2.5 m/s, |a| <= 1 m/s^2, steering rate
 <= 0.5 rad/s, a stop at each cusp; see ``duration``); then per OMPL planner its successes and
-its medians beside ours over the cases both solved. ``--markdown`` prints the tables as markdown.
+its medians beside ours over the cases both solved. ``--markdown`` prints the tables as
+markdown; ``--seed`` is OMPL's seed (the sampling planners' results vary with it; our search has
+no randomness, but a search cut by the clock on a busy machine can differ).
 """
 
 from __future__ import annotations
@@ -308,8 +310,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--budget", type=float, default=5.0, help="seconds per planner and case")
     p.add_argument("--margin", type=float, default=0.1, help="clearance round the car [m]")
     p.add_argument("--steer-share", type=float, default=1.0, help="share of the 0.75 rad lock")
+    p.add_argument("--seed", type=int, default=1, help="OMPL's random seed (> 0)")
     p.add_argument("--markdown", action="store_true")
     args = p.parse_args(argv)
+    from ompl import util as ou
+
+    ou.RNG.setSeed(args.seed)  # before OMPL makes its first generator: runs repeat
     numbers: list[int] = []
     for part in args.cases.split(","):
         a, _, b = part.partition("-")
