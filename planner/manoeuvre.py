@@ -247,8 +247,10 @@ def plan_manoeuvre(
     ``car.min_radius``, the car's rectangle checked by ``checker``, closed by a Reeds-Shepp
     expansion. Heuristic: the Reeds-Shepp distance, and with ``field`` also the field's
     cost-to-go (``cost_to_go``, precomputed by field_cost_to_go, saves that pass when planning
-    often on one field). Raises NoPathError (start or every goal in collision, expansions
-    exhausted, time or expansion limit) and PlannerError for bad input.
+    often on one field). Where that finds nothing and the start or a goal is shut in a pocket
+    the primitives cannot leave (``_shut_in``), the search runs again on ``FINER_LATTICES``.
+    Raises NoPathError (start or every goal in collision, expansions exhausted, time or
+    expansion limit) and PlannerError for bad input.
     """
     warm_up()
     t0 = time.perf_counter()
@@ -322,7 +324,8 @@ def _search(s, use, index, goff, fterms, checker, car, cfg, t0, use_field) -> Ma
 #: Finer lattices, coarse to fine, for a manoeuvre one of whose ends is shut in a pocket the
 #: search's primitives cannot leave (a start closer to an obstacle than a primitive's length lets
 #: it turn, a slot barely longer than the car): shorter primitives on smaller cells and heading
-#: bins. The window shrinks with the cell so that the lattice stays within ``MAX_LATTICE`` bins.
+#: bins. The finest searches a smaller window; a lattice of more than ``MAX_LATTICE`` bins is
+#: skipped.
 FINER_LATTICES: tuple[dict[str, Any], ...] = (
     {"step": 0.3, "cell": 0.15, "heading_bins": 144},  # [m], [m]
     {"step": 0.1, "cell": 0.05, "heading_bins": 360, "window": 2.0},  # [m], [m], [m]
