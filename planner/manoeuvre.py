@@ -179,17 +179,24 @@ def _goals(goals: ArrayLike | Sequence[ArrayLike]) -> NDArray[np.float64]:
 
 def _window(start: NDArray, goals: NDArray, checker: FootprintChecker, cfg: SearchConfig):
     """Lower-left corner (x0, y0) and lattice size (nbx, nby) of the search window."""
-    pts = np.vstack([start[None, :2], goals[:, :2]])
-    xmin, xmax, ymin, ymax = checker.grid.extent
-    lo = np.maximum(pts.min(axis=0) - cfg.window, (xmin, ymin))
-    hi = np.minimum(pts.max(axis=0) + cfg.window, (xmax, ymax))
-    n = np.maximum(np.ceil((hi - lo) / cfg.cell).astype(int), 1)
+    lo, n = _window_box(start, goals, checker, cfg)
     if n[0] * n[1] * cfg.heading_bins > 60_000_000:
+        hi = lo + n * cfg.cell
         raise PlannerError(
             f"search window of {hi[0] - lo[0]:.0f} x {hi[1] - lo[1]:.0f} m is too large for "
             f"cell={cfg.cell} m; plan between nearer poses or use a coarser cell"
         )
     return lo, n
+
+
+def _window_box(start: NDArray, goals: NDArray, checker: FootprintChecker, cfg: SearchConfig):
+    """Lower-left corner and cells (nbx, nby) of the box ``cfg.window`` round start and goals,
+    within the grid."""
+    pts = np.vstack([start[None, :2], goals[:, :2]])
+    xmin, xmax, ymin, ymax = checker.grid.extent
+    lo = np.maximum(pts.min(axis=0) - cfg.window, (xmin, ymin))
+    hi = np.minimum(pts.max(axis=0) + cfg.window, (xmax, ymax))
+    return lo, np.maximum(np.ceil((hi - lo) / cfg.cell).astype(int), 1)
 
 
 def _parameters(car: CarShape, cfg: SearchConfig, lo, n, use_field: bool):
@@ -240,8 +247,10 @@ def plan_manoeuvre(
     ``car.min_radius``, the car's rectangle checked by ``checker``, closed by a Reeds-Shepp
     expansion. Heuristic: the Reeds-Shepp distance, and with ``field`` also the field's
     cost-to-go (``cost_to_go``, precomputed by field_cost_to_go, saves that pass when planning
-    often on one field). Raises NoPathError (start or every goal in collision, expansions
-    exhausted, time or expansion limit) and PlannerError for bad input.
+    often on one field). Where that finds nothing and the start or a goal is shut in a pocket
+    the primitives cannot leave (``_shut_in``), the search runs again on ``FINER_LATTICES``.
+    Raises NoPathError (start or every goal in collision, expansions exhausted, time or
+    expansion limit) and PlannerError for bad input.
     """
     warm_up()
     t0 = time.perf_counter()
@@ -264,11 +273,64 @@ def plan_manoeuvre(
     use = goal_arr[free_goals]
     index = np.flatnonzero(free_goals)
     fc, fgeo, goff = _field_terms(field, cost_to_go, use, checker)
+    fterms = (fc, fgeo)
+    try:
+        return _search(s, use, index, goff, fterms, checker, car, cfg, t0, field is not None)
+    except NoPathError as exc:
+        failed = exc
+    # an end shut in a pocket the primitives cannot leave: the lattice is too coarse for the room
+    if not (
+        _shut_in(s, use[0], checker, car, cfg)
+        or any(_shut_in(g, s, checker, car, cfg) for g in use)
+    ):
+        raise failed
+    for finer in FINER_LATTICES:
+        fine = replace(cfg, **finer)
+        _lo, n = _window_box(s, use, checker, fine)
+        if n[0] * n[1] * fine.heading_bins > MAX_LATTICE:
+            continue
+        try:
+            return _search(s, use, index, goff, fterms, checker, car, fine, t0, field is not None)
+        except NoPathError as exc:
+            failed = exc
+    raise failed
+
+
+_NO_FIELD = (np.full((1, 1), np.inf), np.array([0.0, 0.0, 1.0]))  # no cost-to-go array
+POCKET = 1000  # expansions: a search that exhausts its lattice within these is shut in
+
+
+def _shut_in(a: NDArray, b: NDArray, checker, car, cfg: SearchConfig) -> bool:
+    """Does a search from pose ``a`` (towards ``b``, unguided) exhaust its lattice within
+    ``POCKET`` expansions? Then ``a`` stands in a pocket a few primitives wide: closer to
+    obstacles than the primitives' length lets them turn (TPCAP Case20 starts 0.15 m from an
+    obstacle; tests/planner/test_shut_in.py)."""
+    probe = replace(cfg, max_expansions=POCKET, separate_goals=False)
+    state = _setup(a, b[None], np.zeros(1), _NO_FIELD, checker, car, probe, False)
+    while (status := _advance(state, checker, POCKET)) == H.RUNNING:
+        pass
+    return status == H.EXHAUSTED
+
+
+def _search(s, use, index, goff, fterms, checker, car, cfg, t0, use_field) -> Manoeuvre:
+    """The lattice search to the goals ``use`` (one search, or one per goal)."""
     if not cfg.separate_goals or len(use) == 1:
-        state = _setup(s, use, goff, (fc, fgeo), checker, car, cfg, field is not None)
+        state = _setup(s, use, goff, fterms, checker, car, cfg, use_field)
         _run(state, checker, cfg, t0)
         return state.result(index, checker, t0)
-    return _each_goal(s, use, index, goff, (fc, fgeo), checker, car, cfg, t0, field is not None)
+    return _each_goal(s, use, index, goff, fterms, checker, car, cfg, t0, use_field)
+
+
+#: Finer lattices, coarse to fine, for a manoeuvre one of whose ends is shut in a pocket the
+#: search's primitives cannot leave (a start closer to an obstacle than a primitive's length lets
+#: it turn, a slot barely longer than the car): shorter primitives on smaller cells and heading
+#: bins. The finest searches a smaller window; a lattice of more than ``MAX_LATTICE`` bins is
+#: skipped.
+FINER_LATTICES: tuple[dict[str, Any], ...] = (
+    {"step": 0.3, "cell": 0.15, "heading_bins": 144},  # [m], [m]
+    {"step": 0.1, "cell": 0.05, "heading_bins": 360, "window": 2.0},  # [m], [m], [m]
+)
+MAX_LATTICE = 40_000_000  # bins of a finer lattice (an int32 and a bool each)
 
 
 def _each_goal(s, use, index, goff, fterms, checker, car, cfg, t0, use_field) -> Manoeuvre:
