@@ -5,7 +5,9 @@ Imports numpy, scipy, sumolib and ``planner`` (for OccupancyGrid); never libsumo
 """
 
 from sumo_net.area import PARK_MODES, RoadPlan, VehicleSpec, plan_road
+from sumo_net.arrivals import ArrivingCar, Demand
 from sumo_net.build import WARMUP, BuiltScenario, build, find_binary, warmup_time
+from sumo_net.demand import apply_demand, busy_scenario
 from sumo_net.errors import NetBuildError, ScenarioError
 from sumo_net.geometry import (
     LotGeometry,
@@ -51,6 +53,10 @@ __all__ = [
     "TpcapCase",
     "TrafficCar",
     "AisleStop",
+    "ArrivingCar",
+    "Demand",
+    "apply_demand",
+    "busy_scenario",
     "VehicleSpec",
     "analytic_geometry",
     "build",

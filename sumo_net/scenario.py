@@ -27,6 +27,7 @@ from sumo_net.area import (
     rect_fits,
     ring_array,
 )
+from sumo_net.arrivals import ArrivingCar, Demand
 from sumo_net.errors import ScenarioError
 from sumo_net.geometry import LotGeometry, analytic_geometry
 from sumo_net.lot import Bay, LotSpec, Pose
@@ -133,6 +134,10 @@ class Scenario:
     goal: Pose | None = None  # goal as a rear-axle pose (instead of goal_bay)
     vehicle: VehicleSpec = field(default_factory=VehicleSpec)
     park: str = "any"  # "forward" | "reverse" | "any"
+    arriving: tuple[ArrivingCar, ...] = ()  # cars that enter and park ([[arriving]])
+    # [s] a car held for the ego this long while the ego stands still gets the right of way
+    # once the ego's body is out of its path ([yielding] release_after); None: held until free
+    release_held_after: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not ID_RE.match(self.name):
@@ -157,6 +162,9 @@ class Scenario:
         object.__setattr__(self, "traffic", tuple(self.traffic))
         object.__setattr__(self, "leaving", tuple(self.leaving))
         object.__setattr__(self, "occupied", tuple(self.occupied))
+        object.__setattr__(self, "arriving", tuple(self.arriving))
+        if self.release_held_after is not None:
+            _number(self, "release_held_after", 0.5, 1e5, "yielding.release_after", "s")
         if self.lot is not None:
             self._check_lot(self.lot)
         else:
@@ -264,6 +272,34 @@ class Scenario:
                     f"joins its aisle, so the route must start with one of {first}"
                 )
             self._check_route(lv.route, f"leaving {lv.bay!r} route")
+        self._check_arriving(lot)
+
+    def _check_arriving(self, lot: LotSpec) -> None:
+        """Each arrival parks in a bay of the lot that is free when it arrives, once."""
+        leaves = {lv.bay: lv.leave_time for lv in self.leaving}
+        occupied = set(self.occupied)
+        seen: set[str] = set()
+        for a in self.arriving:
+            if not isinstance(a, ArrivingCar):
+                raise ScenarioError(f"arriving entry {a!r} is not an ArrivingCar")
+            lot.check_bay(a.bay, "arriving.bay")
+            if a.bay in seen:
+                raise ScenarioError(
+                    f"arriving.bay = {a.bay!r} is the bay of two arrivals; give each its own bay"
+                )
+            seen.add(a.bay)
+            if a.bay in occupied and not leaves.get(a.bay, math.inf) < a.depart:
+                raise ScenarioError(
+                    f"arriving.bay = {a.bay!r} is taken by a parked car (occupancy.bays) that "
+                    "has not left by the arrival's depart time; choose a free bay, or let the "
+                    "parked car leave earlier ([[leaving]] leave_time < depart)"
+                )
+            if a.park == "reverse" and abs(lot.bay_angle - math.pi / 2) > 1e-9:
+                raise ScenarioError(
+                    f"arriving {a.bay!r} park = 'reverse': backing into an angled bay needs "
+                    "the aisle's other direction; give park = 'forward' or a lot with "
+                    "bay_angle_deg = 90"
+                )
 
     # -- free areas ----------------------------------------------------------------------------
     def _check_area(self) -> None:
@@ -272,10 +308,10 @@ class Scenario:
                 f"ego.goal_bay = {self.goal_bay!r}: a free area has no bays; give "
                 "ego.goal = {x = .., y = .., psi = ..}"
             )
-        if self.occupied or self.leaving:
+        if self.occupied or self.leaving or self.arriving:
             raise ScenarioError(
-                "occupancy and [[leaving]] need the bays of a generated lot; in a free area "
-                "give parked cars as [[obstacle]] polygons"
+                "occupancy, [[leaving]] and [[arriving]] need the bays of a generated lot; in a "
+                "free area give parked cars as [[obstacle]] polygons"
             )
         self.road_plan()  # raises ScenarioError where no lane fits
 
@@ -359,7 +395,7 @@ class Scenario:
 # TOML
 _TOP_KEYS = {
     "name", "timeout", "lot", "area", "obstacle", "vehicle", "ego", "occupancy", "traffic",
-    "leaving",
+    "leaving", "arriving", "demand", "yielding",
 }  # fmt: skip
 _LOT_KEYS = {
     "rows", "bays_per_row", "bay_width", "bay_length", "aisle_width", "bay_angle",
@@ -373,6 +409,12 @@ _OCC_KEYS = {"bays", "fraction", "seed"}
 _TRAFFIC_KEYS = {"id", "route", "depart", "speed", "stop"}
 _STOP_KEYS = {"edge", "pos", "duration"}
 _LEAVING_KEYS = {"bay", "leave_time", "route"}
+_ARRIVING_KEYS = {"bay", "depart", "speed", "park"}
+_DEMAND_KEYS = {
+    "arrivals", "departures", "through", "pedestrians", "horizon", "start", "seed",
+    "goal_neighbours",
+}  # fmt: skip
+_YIELDING_KEYS = {"release_after"}
 NAMED_STARTS = ("entrance",)
 
 
@@ -456,6 +498,28 @@ def _cars_from(data: dict[str, Any]) -> tuple[list[TrafficCar], list[LeavingCar]
     return traffic, leaving
 
 
+def _arriving_from(data: dict[str, Any]) -> list[ArrivingCar]:
+    out = []
+    for t in _table_list(data, "arriving"):
+        _keys(t, _ARRIVING_KEYS, "arriving", ("bay", "depart"))
+        out.append(ArrivingCar(**t))
+    return out
+
+
+def _demand_from(data: dict[str, Any]) -> Demand | None:
+    if "demand" not in data:
+        return None
+    _keys(data["demand"], _DEMAND_KEYS, "demand")
+    return Demand(**data["demand"])
+
+
+def _release_from(data: dict[str, Any]) -> float | None:
+    table = data.get("yielding", {})
+    _keys(table, _YIELDING_KEYS, "yielding")
+    value = table.get("release_after")
+    return None if value is None else value
+
+
 def _occupied_from(
     occ_t: Any, lot: LotSpec | None, goal: Any, leaving: list[LeavingCar]
 ) -> list[str]:
@@ -527,7 +591,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "") -> Scenario:
     goal = _pose_from(ego["goal"], "ego.goal") if "goal" in ego else None
     traffic, leaving = _cars_from(data)
     occupied = _occupied_from(data.get("occupancy", {}), lot, goal_bay, leaving)
-    return Scenario(
+    scenario = Scenario(
         name=data["name"],
         lot=lot,
         ego_start=start,
@@ -542,7 +606,15 @@ def scenario_from_dict(data: dict[str, Any], source: str = "") -> Scenario:
         goal=goal,
         vehicle=vehicle,
         park=ego.get("park", "any"),
+        arriving=tuple(_arriving_from(data)),
+        release_held_after=_release_from(data),
     )
+    demand = _demand_from(data)
+    if demand is None:
+        return scenario
+    from sumo_net.demand import apply_demand  # it builds on this module's dataclasses
+
+    return apply_demand(scenario, demand)
 
 
 def _random_occupied(
@@ -643,6 +715,11 @@ def scenario_to_toml(scenario: Scenario) -> str:
     for lv in s.leaving:
         out += ["", "[[leaving]]", f"bay = {_toml_value(lv.bay)}"]
         out += [f"leave_time = {lv.leave_time!r}", f"route = {_toml_value(lv.route)}"]
+    for a in s.arriving:
+        out += ["", "[[arriving]]", f"bay = {_toml_value(a.bay)}", f"depart = {a.depart!r}"]
+        out += [f"speed = {a.speed!r}", f"park = {_toml_value(a.park)}"]
+    if s.release_held_after is not None:
+        out += ["", "[yielding]", f"release_after = {s.release_held_after!r}"]
     return "\n".join(out) + "\n"
 
 

@@ -49,7 +49,7 @@ from cosim.runs.analysis import METRIC_DOCS, run_dir_metrics, tidy_frame
 POLICIES: tuple[str, ...] = CONFIG_POLICIES
 RUNS, FAILED, METRICS = "runs", "failed", "metrics.parquet"
 STALE_TMP_S = 120.0  # [s] a hidden temp run folder older than this belongs to a killed run
-_RANDOM = re.compile(r"^random:(\d+)(?:-(\d+))?$")
+_RANDOM = re.compile(r"^(random|busy):(\d+)(?:-(\d+))?$")  # a generator and seeds
 _RUN_LOCK = threading.Lock()  # libsumo: at most one simulation at a time in one process
 
 RunFn = Callable[..., dict[str, Any]]
@@ -80,7 +80,7 @@ class RunSpec:
         """Folder name of the run, e.g. ``e1__smooth__s0`` or ``random-17__paper__s0``."""
         m = _RANDOM.match(self.ref)
         if m:
-            slug = f"random-{int(m.group(1))}"
+            slug = f"{m.group(1)}-{int(m.group(2))}"
         elif self.ref.endswith(".toml"):
             slug = Path(self.ref).stem
         else:
@@ -98,13 +98,14 @@ def parse_scenarios(text: str) -> list[str]:
             continue
         m = _RANDOM.match(item)
         if m:
-            lo = int(m.group(1))
-            hi = int(m.group(2)) if m.group(2) is not None else lo
+            gen, lo = m.group(1), int(m.group(2))
+            hi = int(m.group(3)) if m.group(3) is not None else lo
             if hi < lo:
-                raise BatchError(f"range {item!r} is empty; write random:LOW-HIGH with LOW <= HIGH")
-            refs.extend(f"random:{k}" for k in range(lo, hi + 1))
-        elif item.startswith("random"):
-            raise BatchError(f"{item!r} is not a random range; write random:SEED or random:LO-HI")
+                raise BatchError(f"range {item!r} is empty; write {gen}:LOW-HIGH with LOW <= HIGH")
+            refs.extend(f"{gen}:{k}" for k in range(lo, hi + 1))
+        elif item.startswith(("random", "busy")):
+            gen = "busy" if item.startswith("busy") else "random"
+            raise BatchError(f"{item!r} is not a {gen} range; write {gen}:SEED or {gen}:LO-HI")
         else:
             refs.append(item)
     if not refs:

@@ -69,7 +69,9 @@ def run_scenario(
                 break
         built, world_timers = sim.built_scenario, dict(sim.timers)
         goals = [[g.x, g.y, g.psi] for g in sim.context.goals]
+        world = sim.summary()  # collision kind, goal taken, waits for the ego
     summary = _summary(scenario, config, driver, recorder, events, world_timers, wall0)
+    summary.update(world)
     summary["goal_poses"] = goals
     path = getattr(driver, "path", np.zeros((0, 2)))
     marks = getattr(driver, "marks", np.zeros((0, 3)))

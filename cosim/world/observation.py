@@ -14,7 +14,8 @@ from control import SonarConfig, VehicleParams, VehicleState
 from cosim.config import RunConfig
 from sumo_net import LotGeometry, Pose, Scenario
 
-OUTCOMES = ("reached_goal", "collision", "timeout", "no_path")
+OUTCOMES = ("reached_goal", "collision", "timeout", "no_path", "goal_taken")
+COLLISION_KINDS = ("car", "person", "wall")
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,8 @@ class Observation:
     # cars waiting for the ego (held for it, or backing out of a bay and waiting): id -> the
     # rectangles (m, 4, 2) [m] of the way each will drive once the ego is out of it
     yielding: dict[str, np.ndarray] = field(default_factory=dict)
+    # the same cars: id -> run time [s] since which it has waited for the ego without a break
+    waiting_since: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -69,11 +72,19 @@ class Events:
     stalled: bool = False
     timeout: bool = False  # the scenario's timeout was reached
     no_path: str | None = None  # the driver found no drivable path (its reason), ego stopped
+    collision_kind: str | None = None  # what ``collision`` is: one of COLLISION_KINDS
+    # id of an arriving car that began to park in the ego's goal bay before the ego got there
+    goal_taken: str | None = None
 
     @property
     def terminated(self) -> bool:
-        """The episode is over for a reason inside it (goal, collision, no path)."""
-        return self.collision is not None or self.reached_goal or self.no_path is not None
+        """The episode is over for a reason inside it (goal, collision, no path, goal taken)."""
+        return (
+            self.collision is not None
+            or self.reached_goal
+            or self.no_path is not None
+            or self.goal_taken is not None
+        )
 
     @property
     def truncated(self) -> bool:
@@ -94,6 +105,8 @@ class Events:
             return "reached_goal"
         if self.no_path is not None:
             return "no_path"
+        if self.goal_taken is not None:
+            return "goal_taken"
         if self.truncated:
             return "timeout"
         return None

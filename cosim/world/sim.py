@@ -8,7 +8,8 @@ SUMO, reads every car, checks collisions with our own geometry, scans the sonar 
 period) and says whether the run has ended (:class:`Events`).
 
 Order inside one step (it fixes the step logs): kinematic step → yielding → ``moveToXY`` →
-``simulationStep`` → pull-outs → read SUMO → velocities → collision check and clearances → sonar
+``simulationStep`` → pull-outs and arrivals (:class:`cosim.world.users.RoadUsers`) → read SUMO →
+velocities → collision check and clearances → sonar
 (on controller ticks) → goal, collision and stall checks.
 """
 
@@ -27,14 +28,15 @@ from control import Command, VehicleState, footprint, sonar_scan, step_vehicle
 from cosim.config import RunConfig
 from cosim.errors import SimulationError
 from cosim.world.adapter import SumoAdapter
+from cosim.world.ending import EndCheck
 from cosim.world.geometry import (
     ego_checks,
     points_in_polygon,
     polygon_segments_distance,
 )
 from cosim.world.observation import Context, Events, Observation, OtherCars
-from cosim.world.pullout import PullOut
-from cosim.world.traffic import VelocityEstimator, Yielding
+from cosim.world.traffic import VelocityEstimator
+from cosim.world.users import RoadUsers
 from sumo_net import BuiltScenario, LotGeometry, Scenario, build
 
 EGO_BODY = (4.5, 1.8)  # [m] length, width the pull-out script keeps clear of (a parked car)
@@ -166,13 +168,12 @@ class ParkingSim:
             goals=goals,
         )
         self._adapter.add_ego(self.state, nearest_edge(geometry.lanes, (start.x, start.y)))
-        self._pullouts = [PullOut(car, geometry, *EGO_BODY) for car in scenario.leaving]
+        self._users = RoadUsers(scenario, geometry, EGO_BODY)
+        self._cars: OtherCars | None = None
         self._t0 = self._adapter.time
         self._k = 0
-        self._n_steps = int(round(scenario.timeout / cfg.step_length))
-        self._still = 0
+        self._end = EndCheck(cfg, scenario, goals)
         self._velocities = VelocityEstimator(cfg.step_length)
-        self._yielding = Yielding()
         self._boundary = np.asarray(geometry.boundary, dtype=float)
         self._boundary_segments = np.asarray(geometry.boundary_segments(), dtype=float)
         # static obstacle polygons (a free area's, a lot's kerbed islands): walls to the sonar and
@@ -180,13 +181,6 @@ class ParkingSim:
         self._obstacles = [np.asarray(o, dtype=float) for o in geometry.obstacles]
         self._obstacle_segments = polygon_edges(self._obstacles)
         self._wall_segments = wall_segments(geometry)
-        self._goal_tol = goal_tolerances(cfg, scenario)
-        # the goal check looks at the body centre: a goal pose's centre and heading
-        off = cfg.vehicle.rear_to_centre
-        self._goal_centres = np.array(
-            [[g.x + off * math.cos(g.psi), g.y + off * math.sin(g.psi)] for g in goals]
-        )
-        self._goal_headings = np.array([g.psi for g in goals])
         n = cfg.sonar.n_beams
         self._ranges = (np.full(n, cfg.sonar.max_range), np.full(n, cfg.sonar.max_range))
         self.timers["sumo"] += time.perf_counter() - t_s
@@ -219,9 +213,10 @@ class ParkingSim:
             self.state = step_vehicle(self.state, command, cfg.step_length, cfg.vehicle, gear=gear)
         self.timers["kinematics"] += time.perf_counter() - t_c
         t_s = time.perf_counter()
-        scripted = frozenset(p.twin_id for p in self._pullouts if p.phase != "driving")
         ego_rect = footprint(self.state, cfg.vehicle)
-        self._yielding.update(sim, self._cars, ego_rect, cfg, scripted)
+        if self._cars is not None:
+            self._users.yield_to(sim, self._cars, ego_rect, cfg)
+            self._users.grant(abs(self.state.v) <= cfg.goal_speed_tol, cfg.step_length)
         sim.place_ego(self.state)
         sim.step()
         self.timers["sumo"] += time.perf_counter() - t_s
@@ -237,14 +232,16 @@ class ParkingSim:
         t = sim.time - self._t0
         if ego_rect is None:
             ego_rect = footprint(self.state, params)
-        for po in self._pullouts:
-            po.update(sim, t, ego_rect)
-        traffic = sim.traffic(skip={p.twin_id for p in self._pullouts if p.hidden})
+        users = self._users
+        users.update(sim, t, ego_rect, self._cars)
+        traffic = users.add_parked(sim.traffic(skip=users.hidden()))
         self.timers["sumo"] += time.perf_counter() - t_s
 
         t_c = time.perf_counter()
         self._cars = cars = self._velocities(traffic)
         clearance, boundary_clearance, collided = self._collisions(ego_rect, cars)
+        waiting = users.waiting_for_ego()
+        users.book.update(set(waiting), round(t, 6), cfg.step_length)
         self.timers["checks"] += time.perf_counter() - t_c
         tick = self._k % cfg.steps_per_control == 0
         if tick:
@@ -253,8 +250,10 @@ class ParkingSim:
         centre = np.array([s.x, s.y]) + params.rear_to_centre * np.array(
             [math.cos(s.psi), math.sin(s.psi)]
         )
-        pos_err, head_err = self._goal_errors(centre, s.psi)
-        self.events = self._end_events(collided, pos_err, head_err, no_path, centre)
+        pos_err, head_err = self._end.goal_errors(centre, s.psi)
+        self.events = self._end.events(
+            self._k, s.v, collided, (pos_err, head_err), no_path, users.goal_taken(), cars, centre
+        )
         return Observation(
             step=self._k,
             t=round(t, 6),
@@ -269,20 +268,25 @@ class ParkingSim:
             boundary_clearance=boundary_clearance,
             position_error=pos_err,
             heading_error=head_err,
-            yielding=self._waiting_for_ego(),
+            yielding=waiting,
+            waiting_since=dict(users.book.since),
         )
 
-    def _waiting_for_ego(self) -> dict[str, np.ndarray]:
-        """The cars waiting for the ego and the way each will drive (see Observation)."""
-        out = dict(self._yielding.keep_out)
-        for po in self._pullouts:
-            if po.waiting:
-                out[po.twin_id] = po.keep_out()
-        return out
+    def summary(self) -> dict[str, object]:
+        """The world's entries of the run summary: what the ego hit (its kind), who took its
+        goal, and the waits of world cars for the ego."""
+        return {
+            "collided_with_kind": self.events.collision_kind,
+            "goal_taken_by": self.events.goal_taken,
+            **self._users.summary(),
+        }
 
-    def _collisions(self, ego_rect: np.ndarray, cars: OtherCars) -> tuple[float, float, str | None]:
+    def _collisions(
+        self, ego_rect: np.ndarray, cars: OtherCars
+    ) -> tuple[float, float, tuple[str, str] | None]:
         """Clearance [m] to the nearest car and to the walls (outline and obstacle polygons), and
-        what the ego's body ``ego_rect`` (4, 2) overlaps, if anything (a car's id first)."""
+        what the ego's body ``ego_rect`` (4, 2) overlaps, if anything (a car's id first), with
+        its kind (``car`` or ``wall``)."""
         clear, boundary_clearance, outside = ego_checks(
             ego_rect, cars.rects, self._boundary, self._boundary_segments
         )
@@ -293,11 +297,11 @@ class ParkingSim:
             to_obstacle, struck = obstacle_check(ego_rect, self._obstacles, self._obstacle_segments)
             boundary_clearance = min(boundary_clearance, to_obstacle)
         if len(hit):
-            return clearance, boundary_clearance, cars.ids[int(hit[0])]
+            return clearance, boundary_clearance, (cars.ids[int(hit[0])], "car")
         if outside:
-            return clearance, boundary_clearance, "lot boundary"
+            return clearance, boundary_clearance, ("lot boundary", "wall")
         if struck is not None:
-            return clearance, boundary_clearance, f"obstacle {struck}"
+            return clearance, boundary_clearance, (f"obstacle {struck}", "wall")
         return clearance, boundary_clearance, None
 
     def _scan(self, cars: OtherCars) -> None:
@@ -312,61 +316,6 @@ class ParkingSim:
         wall_ranges = sonar_scan(self.state, params, None, segs, cfg.sonar, self._rng)
         self._ranges = (car_ranges, wall_ranges)
         self.timers["sensors"] += time.perf_counter() - t_c
-
-    def _goal_errors(self, centre: np.ndarray, psi: float) -> tuple[float, float]:
-        """Body-centre distance [m] and heading error [rad] to the nearest allowed goal pose."""
-        pos = np.linalg.norm(self._goal_centres - centre, axis=1)
-        head = np.abs(
-            np.arctan2(np.sin(psi - self._goal_headings), np.cos(psi - self._goal_headings))
-        )
-        i = int(np.argmin(pos + head * 1.0))  # [m/rad]: nearest in position, then heading
-        return float(pos[i]), float(head[i])
-
-    def _moving_near(self, centre: np.ndarray) -> bool:
-        """Whether a car within ``RunConfig.stall_radius`` of the ego's centre [m] moves."""
-        cars = self._cars
-        if not cars.moving.any():
-            return False
-        d2 = np.sum((cars.centres[cars.moving] - centre) ** 2, axis=1)  # [m^2]
-        return bool(np.any(d2 <= self.config.stall_radius**2))
-
-    def _end_events(
-        self,
-        collided: str | None,
-        pos_err: float,
-        head_err: float,
-        no_path: str | None,
-        centre: np.ndarray,
-    ) -> Events:
-        """Goal, collision, no path, stall and timeout at the current step, in that precedence
-        (``centre``: the ego's body centre [m]). The stall clock counts the steps the ego has
-        stood still while no car within ``RunConfig.stall_radius`` moved."""
-        cfg = self.config
-        stopped = abs(self.state.v) <= cfg.goal_speed_tol
-        timeout = self._k >= self._n_steps
-        if collided is not None:
-            return Events(collision=collided, timeout=timeout)
-        pos_tol, head_tol = self._goal_tol
-        if pos_err <= pos_tol and head_err <= head_tol and stopped:
-            return Events(reached_goal=True, timeout=timeout)
-        if no_path is not None and stopped:
-            return Events(no_path=no_path, timeout=timeout)
-        if not stopped:
-            self._still = 0
-        elif not self._moving_near(centre):  # a car moving near: the clock holds
-            self._still += 1
-        stall_steps = (
-            math.inf if cfg.stall_time is None else round(cfg.stall_time / cfg.step_length)
-        )
-        return Events(stalled=self._still >= stall_steps, timeout=timeout)
-
-
-def goal_tolerances(config: RunConfig, scenario: Scenario) -> tuple[float, float]:
-    """Position [m] and heading [rad] tolerances of the goal check: a bay's, or a goal pose's
-    (tighter: a free area's goal is a pose, as in the parking benchmarks)."""
-    if scenario.goal is not None:
-        return config.pose_goal_position_tol, config.pose_goal_heading_tol
-    return config.goal_position_tol, config.goal_heading_tol
 
 
 def wall_segments(geometry: LotGeometry) -> np.ndarray:

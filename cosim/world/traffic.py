@@ -78,14 +78,20 @@ KEEP_OUT = 30.0  # [m] beyond its bumper: the way a held car will drive once the
 Paths = Callable[[str, float], "np.ndarray | None"]  # (car id, distance [m]) -> centre line
 
 
-def corridor(cars: OtherCars, i: int, reach: float, paths: Paths | None = None) -> np.ndarray:
+def corridor(
+    cars: OtherCars,
+    i: int,
+    reach: float,
+    paths: Paths | None = None,
+    widen: float = CORRIDOR_WIDEN,
+) -> np.ndarray:
     """Rectangles (m, 4, 2) of car ``i``'s corridor: its body now and where its body will be
-    over the next ``reach`` [m], ``CORRIDOR_WIDEN`` wider than the car. The front bumper follows
+    over the next ``reach`` [m], ``widen`` [m] wider than the car. The front bumper follows
     ``paths(id, reach)``, the centre line SUMO will drive the car along (through a turn, onto
     the next aisle), the body trailing behind it along the line's direction, as our collision
     check models it; where that is None or not given, it runs straight ahead."""
     h = cars.headings[i : i + 1]
-    length, width = float(cars.lengths[i]), float(cars.widths[i] + CORRIDOR_WIDEN)
+    length, width = float(cars.lengths[i]), float(cars.widths[i] + widen)
     path = paths(cars.ids[i], reach) if paths is not None else None
     if path is None or len(path) < 2:
         centre = cars.centres[i : i + 1] + reach / 2.0 * np.column_stack([np.cos(h), np.sin(h)])
@@ -156,11 +162,13 @@ class Yielding:
     Cars pulling out of a bay are scripted by :class:`PullOut` (``scripted``: their ids) and are
     not held while it moves them; once handed back to SUMO they yield like every other car.
     ``keep_out`` maps each held car to the corridor it will drive along once free (its next
-    ``KEEP_OUT`` metres): where the ego must not stand for the car to pass.
+    ``KEEP_OUT`` metres): where the ego must not stand for the car to pass; ``blocked`` the
+    cars the ordinary rule holds (before any right of way, see :mod:`cosim.world.users`).
     """
 
     def __init__(self) -> None:
         self.held: set[str] = set()
+        self.blocked: set[str] = set()
         self.keep_out: dict[str, np.ndarray] = {}
         # id -> (centre x, y [m], heading [rad]) its way was built at, and that way
         self._ways: dict[str, tuple[tuple[float, float, float], np.ndarray]] = {}
@@ -172,9 +180,15 @@ class Yielding:
         ego_rect: np.ndarray,
         config: RunConfig,
         scripted: frozenset[str] = frozenset(),
+        free_to_go: Callable[[np.ndarray], set[str]] | None = None,
     ) -> None:
-        """Hold and release cars for the ego's new footprint ``ego_rect`` (4, 2)."""
+        """Hold and release cars for the ego's new footprint ``ego_rect`` (4, 2).
+        ``free_to_go(ego_rect)``: the cars with the right of way that the ego's body leaves a
+        way for; they are not held."""
         now_held = blocked_cars(cars, ego_rect, config, sim.path_ahead, self.held) - scripted
+        self.blocked = set(now_held)
+        if free_to_go is not None:
+            now_held -= free_to_go(ego_rect)
         for vid in now_held - self.held:
             sim.hold(vid, True)
         for vid in self.held - now_held:
