@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 from sumo_net.errors import ScenarioError
+from sumo_net.lot import LotSpec
 
 ARRIVAL_PARK_MODES = ("forward", "reverse")
 MAX_ARRIVAL_SPEED = 10.0  # [m/s] fastest an arriving car may drive the aisles
@@ -96,3 +97,18 @@ class Demand:
     def movements_per_hour(self) -> float:
         """Cars entering, leaving or crossing the lot per hour [1/h]."""
         return self.arrivals + self.departures + self.through
+
+
+def arrival_edge(lot: LotSpec, bay: str) -> str | None:
+    """The aisle edge an arriving car drives to for ``bay``: the lane that serves the bay where
+    a route from the entrance reaches it, else (perpendicular bays only: they can be entered from
+    either direction) the aisle's other lane; None where neither is reached."""
+    lay = lot.layout
+    edge = next(b.lane for b in lay.bays if b.id == bay).rsplit("_", 1)[0]
+    if lay.route("in", edge):
+        return edge
+    other = edge[:-1] + ("w" if edge.endswith("e") else "e")
+    if abs(lot.bay_angle - math.pi / 2) < 1e-9 and other in lay.successors:
+        if lay.route("in", other):
+            return other
+    return None

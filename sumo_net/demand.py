@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sumo_net.arrivals import ArrivingCar, Demand
+from sumo_net.arrivals import ArrivingCar, Demand, arrival_edge
 from sumo_net.errors import ScenarioError
 from sumo_net.geometry import LotGeometry, analytic_geometry
 from sumo_net.lot import LotSpec
@@ -62,7 +62,11 @@ def _arrivals(
     banned = {scenario.goal_bay} | (
         set() if demand.goal_neighbours else _goal_neighbours(scenario, geom)
     )
-    free = [b for b in lot.bay_ids if b not in taken and b not in banned]
+    free = [
+        b
+        for b in lot.bay_ids
+        if b not in taken and b not in banned and arrival_edge(lot, b) is not None
+    ]
     times = event_times(demand.arrivals, demand, rng)
     bays = [free[i] for i in rng.permutation(len(free))[: len(times)].tolist()]
     square = abs(lot.bay_angle - np.pi / 2) < 1e-9

@@ -27,7 +27,7 @@ from sumo_net.area import (
     rect_fits,
     ring_array,
 )
-from sumo_net.arrivals import ArrivingCar, Demand
+from sumo_net.arrivals import ArrivingCar, Demand, arrival_edge
 from sumo_net.errors import ScenarioError
 from sumo_net.geometry import LotGeometry, analytic_geometry
 from sumo_net.lot import Bay, LotSpec, Pose
@@ -293,6 +293,11 @@ class Scenario:
                     f"arriving.bay = {a.bay!r} is taken by a parked car (occupancy.bays) that "
                     "has not left by the arrival's depart time; choose a free bay, or let the "
                     "parked car leave earlier ([[leaving]] leave_time < depart)"
+                )
+            if arrival_edge(lot, a.bay) is None:
+                raise ScenarioError(
+                    f"arriving.bay = {a.bay!r}: no route leads from the entrance to a lane of "
+                    "its aisle that it can be entered from; choose another bay"
                 )
             if a.park == "reverse" and abs(lot.bay_angle - math.pi / 2) > 1e-9:
                 raise ScenarioError(

@@ -33,6 +33,9 @@ STOP_DURATION = 1.0e5  # [s] of the SUMO stop where the manoeuvre starts (the wo
 STOPPED_SPEED = 0.01  # [m/s] slower than this, a car at its stop counts as halted
 MIN_TANGENT = 1.0  # [m] shortest Bézier tangent (a car standing almost at its bay)
 SAMPLES = 400  # points of a manoeuvre curve
+ENTRY_CLEAR = 12.0  # [m] an arriving car enters only once the ego's centre is this far from
+# the access road's start (SUMO would otherwise insert it into the ego: the ego is driven by
+# moveToXY and SUMO's insertion does not see it in the step it starts)
 
 
 def bezier(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, p3: np.ndarray) -> np.ndarray:
@@ -79,19 +82,26 @@ class Arrival:
     """State machine of one arriving car: pending → driving (SUMO) → parking (scripted) →
     parked (a parked car of the world, no longer in SUMO)."""
 
-    def __init__(self, car: ArrivingCar, geometry: LotGeometry, length: float, width: float):
+    def __init__(
+        self,
+        car: ArrivingCar,
+        geometry: LotGeometry,
+        route: tuple[str, ...],
+        body: tuple[float, float],
+    ):
         self.car = car
+        self.route = route  # edges from the access road to the bay's aisle lane
         self.bay = geometry.bay(car.bay)
-        self.length = length  # [m]
-        self.width = width  # [m]
+        self.length, self.width = body  # [m]
         self.id = car.vehicle_id
-        self.edge = self.bay.lane.rsplit("_", 1)[0]
+        self.edge = route[-1]  # the aisle lane it drives to (the bay's own where it can)
         self.phase = "pending"
         self.hidden = False  # True in the step it is added (SUMO has not placed it yet)
         self.waiting = False  # manoeuvring, but standing: the ego is in its way
         self.s = 0.0  # [m] along the manoeuvre curve
         self.backwards = car.park == "reverse"
         self._lane = np.asarray(geometry.lanes[self.edge], dtype=float)
+        self._entry = np.asarray(geometry.lanes[route[0]], dtype=float)[0]  # where it enters
         self._curve = np.zeros((1, 2))
         self._cum = np.zeros(1)
         self.parked_body: tuple[np.ndarray, float] | None = None  # centre [m], heading [rad]
@@ -181,6 +191,8 @@ class Arrival:
         if self.phase == "pending":
             if t < self.car.depart:
                 return
+            if float(np.linalg.norm(ego_rect.mean(axis=0) - self._entry)) < ENTRY_CLEAR:
+                return  # waits at the gate while the ego is at the entrance
             self._add(sim)
             return
         if self.phase == "driving":
@@ -205,8 +217,7 @@ class Arrival:
 
     def _add(self, sim: SumoAdapter) -> None:
         api = sim.api
-        route = sim_route(sim, self.edge)
-        api.route.add(f"route_{self.id}", list(route))
+        api.route.add(f"route_{self.id}", list(self.route))
         api.vehicle.add(self.id, f"route_{self.id}", typeID="car", depart="now")
         api.vehicle.setMaxSpeed(self.id, self.car.speed)
         api.vehicle.setStop(
@@ -247,12 +258,3 @@ class Arrival:
     def scripted(self) -> bool:
         """Whether the world moves it now (not SUMO): Yielding leaves it alone."""
         return self.phase == "parking"
-
-
-def sim_route(sim: SumoAdapter, edge: str) -> tuple[str, ...]:
-    """SUMO's route from the access road ``in`` to ``edge`` (ValueError if there is none)."""
-    stage = sim.api.simulation.findRoute("in", edge)
-    edges = tuple(stage.edges)
-    if not edges:
-        raise ValueError(f"no route from 'in' to {edge!r}")
-    return edges

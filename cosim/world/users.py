@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cosim.config import RunConfig
+from cosim.errors import SimulationError
 from cosim.world.adapter import SumoAdapter, Traffic
 from cosim.world.arrivals import Arrival
 from cosim.world.geometry import overlaps_compiled
@@ -31,6 +32,7 @@ from cosim.world.observation import OtherCars
 from cosim.world.pullout import PullOut
 from cosim.world.traffic import Yielding, corridor
 from sumo_net import LotGeometry, Scenario
+from sumo_net.arrivals import arrival_edge
 
 GRANT_REACH = 8.0  # [m] of its path a car with the right of way keeps clear of the ego's body
 GRANT_WIDEN = 0.2  # [m] wider than the car, that path
@@ -61,7 +63,10 @@ class RoadUsers:
         self, scenario: Scenario, geometry: LotGeometry, body: tuple[float, float]
     ) -> None:
         self.pullouts = [PullOut(car, geometry, *body) for car in scenario.leaving]
-        self.arrivals = [Arrival(car, geometry, *body) for car in scenario.arriving]
+        self.arrivals = [
+            Arrival(car, geometry, arrival_route(scenario, car.bay), body)
+            for car in scenario.arriving
+        ]
         self.yielding = Yielding()
         self.book = WaitBook()
         self.release_after = scenario.release_held_after  # [s] or None
@@ -182,3 +187,13 @@ class RoadUsers:
             "wait_time_s": round(self.book.wait_time, 6),
             "deadlocks_resolved": self.book.grants,
         }
+
+
+def arrival_route(scenario: Scenario, bay: str) -> tuple[str, ...]:
+    """The edges from the access road ``in`` to the aisle lane an arrival for ``bay`` drives to
+    (:func:`sumo_net.arrivals.arrival_edge`; the scenario checks there is one)."""
+    lot = scenario.lot
+    edge = None if lot is None else arrival_edge(lot, bay)
+    if lot is None or edge is None:
+        raise SimulationError(f"arriving car for bay {bay!r}: no aisle lane reaches the bay")
+    return lot.layout.route("in", edge)
