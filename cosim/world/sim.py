@@ -216,7 +216,8 @@ class ParkingSim:
         ego_rect = footprint(self.state, cfg.vehicle)
         if self._cars is not None:
             self._users.yield_to(sim, self._cars, ego_rect, cfg)
-            self._users.grant(abs(self.state.v) <= cfg.goal_speed_tol, cfg.step_length)
+            still = abs(self.state.v) <= cfg.goal_speed_tol
+            self._users.grant(self._cars, ego_rect, still, cfg.step_length)
         sim.place_ego(self.state)
         sim.step()
         self.timers["sumo"] += time.perf_counter() - t_s

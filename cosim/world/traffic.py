@@ -162,13 +162,11 @@ class Yielding:
     Cars pulling out of a bay are scripted by :class:`PullOut` (``scripted``: their ids) and are
     not held while it moves them; once handed back to SUMO they yield like every other car.
     ``keep_out`` maps each held car to the corridor it will drive along once free (its next
-    ``KEEP_OUT`` metres): where the ego must not stand for the car to pass; ``blocked`` the
-    cars the ordinary rule holds (before any right of way, see :mod:`cosim.world.users`).
+    ``KEEP_OUT`` metres): where the ego must not stand for the car to pass.
     """
 
     def __init__(self) -> None:
         self.held: set[str] = set()
-        self.blocked: set[str] = set()
         self.keep_out: dict[str, np.ndarray] = {}
         # id -> (centre x, y [m], heading [rad]) its way was built at, and that way
         self._ways: dict[str, tuple[tuple[float, float, float], np.ndarray]] = {}
@@ -186,7 +184,6 @@ class Yielding:
         ``free_to_go(ego_rect)``: the cars with the right of way that the ego's body leaves a
         way for; they are not held."""
         now_held = blocked_cars(cars, ego_rect, config, sim.path_ahead, self.held) - scripted
-        self.blocked = set(now_held)
         if free_to_go is not None:
             now_held -= free_to_go(ego_rect)
         for vid in now_held - self.held:

@@ -36,6 +36,7 @@ from sumo_net.arrivals import arrival_edge
 
 GRANT_REACH = 8.0  # [m] of its path a car with the right of way keeps clear of the ego's body
 GRANT_WIDEN = 0.2  # [m] wider than the car, that path
+GRANT_FORGET = 15.0  # [m] from the ego's body centre: a car this far has passed, its grant ends
 
 
 @dataclass
@@ -107,13 +108,20 @@ class RoadUsers:
 
         return clear
 
-    def grant(self, ego_still: bool, dt: float) -> None:
+    def grant(self, cars: OtherCars, ego_rect: np.ndarray, ego_still: bool, dt: float) -> None:
         """Count the time [s] each held car has waited while the ego stood still (``dt`` per
-        step); grant the right of way past ``release_after``. A grant ends once the car would
-        not be held any more by the ordinary rule (it has passed the ego)."""
+        step); grant the right of way past ``release_after``. A grant ends once the car is
+        GRANT_FORGET metres from the ego's body centre, or gone."""
         if self.release_after is None:
             return
-        self._granted &= self.yielding.blocked
+        centre = ego_rect.mean(axis=0)
+        index = {vid: i for i, vid in enumerate(cars.ids)}
+        self._granted = {
+            vid
+            for vid in self._granted
+            if vid in index
+            and float(np.linalg.norm(cars.centres[index[vid]] - centre)) < GRANT_FORGET
+        }
         self._held_still = {
             vid: self._held_still.get(vid, 0.0) + (dt if ego_still else 0.0)
             for vid in self.yielding.held - self._granted

@@ -136,3 +136,53 @@ def test_the_ego_parks_while_a_car_arrives_next_to_its_goal(policy: str) -> None
     assert s["collided_with_kind"] is None
     assert s["min_clearance_m"] > 0.1
     assert s["waits"] >= 1 and s["wait_time_s"] > 0.0  # the arrival waited for the ego
+
+
+def standing_beside_the_lane(release_after: float | None) -> Any:
+    """The 2 x 8 lot, the ego standing still across the middle of the aisle, its side 0.2 m from
+    the body of a car that drives along the aisle from t = 1 s (inside the car's held corridor,
+    which is 0.3 m wider than the car either side, but out of its body's way)."""
+    lanes = analytic_geometry(LotSpec(**LOT)).lanes
+    lane_y = float(lanes["a0e"][0, 1])  # [m] the eastbound lane's centre line
+    start = {"x": 28.0, "y": lane_y + 2.0, "psi": 0.0}  # 2.0 m = 0.9 + 0.9 + 0.2
+    data = {
+        "name": "mutual_wait",
+        "timeout": 90.0,
+        "lot": LOT,
+        "ego": {"start": start, "goal_bay": "r0b7"},
+        "occupancy": {"bays": ["r1b2", "r1b4", "r0b4", "r0b6"]},
+        "traffic": [{"id": "0", "route": ["in", "a0e", "out"], "depart": 1.0, "speed": 2.5}],
+    }
+    if release_after is not None:
+        data["yielding"] = {"release_after": release_after}
+    return scenario_from_dict(data)
+
+
+def test_a_mutual_wait_with_a_held_car_ends() -> None:
+    """The ego stands (as a driver waiting for the car does) and the car is held for the ego:
+    without the right-of-way rule neither ever moves; with it the car goes after
+    release_after seconds, past the ego's body, without touching it."""
+    ego_x = 28.0 + 1.35  # [m] the ego's body centre (rear axle + rear_to_centre)
+    results = {}
+    for release in (None, 4.0):
+        with ParkingSim(standing_beside_the_lane(release), RunConfig(stall_time=None)) as sim:
+            sim.reset()
+            _, seen = stand(sim, 400)
+            results[release] = (seen, sim.summary(), sim.events)
+    seen, summary, events = results[None]
+    last = seen[-1]
+    i = last.others.ids.index("car_0")
+    assert last.others.centres[i, 0] < ego_x  # still behind the ego after 40 s
+    assert "car_0" in last.yielding and last.t - last.waiting_since["car_0"] > 25.0
+    assert summary["deadlocks_resolved"] == 0
+    seen, summary, events = results[4.0]
+    assert events.collision is None
+    assert min(obs.clearance for obs in seen) > 0.1  # [m]
+    assert summary["deadlocks_resolved"] == 1
+    passed = [
+        obs.t
+        for obs in seen
+        if "car_0" not in obs.others.ids
+        or (obs.others.centres[obs.others.ids.index("car_0"), 0] > ego_x + 5.0)
+    ]
+    assert passed and passed[0] < 30.0  # [s] it drove on once granted the right of way
