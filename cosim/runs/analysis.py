@@ -59,6 +59,12 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "wall_time_s",
     "corrections",
     "made_way",
+    "stalled",
+    "collided_with_kind",
+    "goal_taken_by",
+    "waits",
+    "wait_time_s",
+    "deadlocks_resolved",
 )
 
 #: metric name -> (unit, formula / definition). The README table is generated from this.
