@@ -25,12 +25,12 @@ import numpy as np
 
 from cosim.config import RunConfig
 from cosim.errors import SimulationError
-from cosim.world.adapter import SumoAdapter, Traffic
+from cosim.world.adapter import SumoAdapter, Traffic, rectangles
 from cosim.world.arrivals import Arrival
 from cosim.world.geometry import overlaps_compiled
 from cosim.world.observation import OtherCars
 from cosim.world.pullout import PullOut
-from cosim.world.traffic import Yielding, corridor
+from cosim.world.traffic import Yielding, blocked_cars, corridor
 from sumo_net import LotGeometry, Scenario
 from sumo_net.arrivals import arrival_edge
 
@@ -74,6 +74,7 @@ class RoadUsers:
         self.goal_bay = scenario.goal_bay
         self._held_still: dict[str, float] = {}  # id -> [s] held while the ego stood still
         self._granted: set[str] = set()
+        self._for_arrivals: set[str] = set()  # cars held for a car turning into its bay
 
     def scripted(self) -> frozenset[str]:
         """Ids of the cars the world moves itself now (Yielding leaves them alone)."""
@@ -89,8 +90,33 @@ class RoadUsers:
         scripted = self.scripted()
         if self.release_after is None:
             self.yielding.update(sim, cars, ego_rect, config, scripted)
-            return
-        self.yielding.update(sim, cars, ego_rect, config, scripted, self._free_to_go(cars, sim))
+        else:
+            free = self._free_to_go(cars, sim)
+            self.yielding.update(sim, cars, ego_rect, config, scripted, free)
+        if self.arrivals:
+            self._hold_for_arrivals(sim, cars, config, scripted)
+
+    def _hold_for_arrivals(
+        self, sim: SumoAdapter, cars: OtherCars, config: RunConfig, scripted: frozenset[str]
+    ) -> None:
+        """Hold the SUMO-driven cars whose corridor the body of a car turning into its bay
+        blocks (SUMO's cars see it only while its front is mapped onto their lane), as they are
+        held for the ego; let go those it no longer blocks and the ego does not hold."""
+        held: set[str] = set()
+        for a in self.arrivals:
+            if a.scripted:
+                centre, heading = a.pose()
+                body = rectangles(
+                    centre[None], np.array([heading]), np.array([a.length]), np.array([a.width])
+                )[0]
+                held |= blocked_cars(cars, body, config, sim.path_ahead, self._for_arrivals)
+        held -= scripted
+        for vid in held - self.yielding.held:  # again each step: Yielding may have let it go
+            sim.hold(vid, True)
+        for vid in self._for_arrivals - held - self.yielding.held:
+            if vid in cars.ids:
+                sim.hold(vid, False)
+        self._for_arrivals = held
 
     def _free_to_go(self, cars: OtherCars, sim: SumoAdapter) -> Callable[[np.ndarray], set[str]]:
         """For the granted cars: the function that says which of them the ego's body is not in
@@ -140,8 +166,12 @@ class RoadUsers:
             po.update(sim, t, ego_rect)
         if not self.arrivals:
             return
-        moving = cars.rects[cars.moving] if cars is not None else np.zeros((0, 4, 2))
         for a in self.arrivals:
+            if cars is None:
+                moving = np.zeros((0, 4, 2))
+            else:  # the others' bodies: its own is always in its strip
+                mask = cars.moving & (np.asarray(cars.ids, dtype=object) != a.id)
+                moving = cars.rects[mask]
             a.update(sim, t, ego_rect, moving)
 
     def hidden(self) -> set[str]:
