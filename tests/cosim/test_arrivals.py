@@ -15,7 +15,7 @@ import pytest
 from control import Command
 from cosim import ParkingSim, RunConfig
 from cosim.runs.loop import run_scenario
-from sumo_net import analytic_geometry, scenario_from_dict
+from sumo_net import Demand, analytic_geometry, apply_demand, scenario_from_dict
 from sumo_net.lot import LotSpec
 
 STEP_SLACK = 0.02  # [m] a car's centre moves at most speed * dt + this in one SUMO step
@@ -186,3 +186,20 @@ def test_a_mutual_wait_with_a_held_car_ends() -> None:
         or (obs.others.centres[obs.others.ids.index("car_0"), 0] > ego_x + 5.0)
     ]
     assert passed and passed[0] < 30.0  # [s] it drove on once granted the right of way
+
+
+def test_arrivals_and_demand_are_deterministic() -> None:
+    """One scenario drawn from a demand twice, run twice with one seed: the same tracks."""
+
+    def once() -> dict[str, list[tuple]]:
+        scenario = small_lot([])
+        data = {"arrivals": 900.0, "departures": 300.0, "through": 300.0, "horizon": 20.0}
+        busy = apply_demand(scenario, Demand(**data, start=0.0, seed=5))
+        assert busy.arriving  # the draw has something to show
+        with ParkingSim(busy, RunConfig(seed=3, stall_time=None)) as sim:
+            sim.reset()
+            tracks, _ = stand(sim, 250)
+        return tracks
+
+    first, second = once(), once()
+    assert first == second
