@@ -50,7 +50,7 @@ from cosim.runs.jsonfile import write_json
 POLICIES: tuple[str, ...] = CONFIG_POLICIES
 RUNS, FAILED, METRICS = "runs", "failed", "metrics.parquet"
 STALE_TMP_S = 120.0  # [s] a hidden temp run folder older than this belongs to a killed run
-_RANDOM = re.compile(r"^random:(\d+)(?:-(\d+))?$")
+_RANDOM = re.compile(r"^(random|busy):(\d+)(?:-(\d+))?$")  # a generator and seeds
 _RANGE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):(\d+)-(\d+)$")  # NAME:LO-HI, any generator
 _RUN_LOCK = threading.Lock()  # libsumo: at most one simulation at a time in one process
 
@@ -82,7 +82,7 @@ class RunSpec:
         """Folder name of the run, e.g. ``e1__smooth__s0`` or ``random-17__paper__s0``."""
         m = _RANDOM.match(self.ref)
         if m:
-            slug = f"random-{int(m.group(1))}"
+            slug = f"{m.group(1)}-{int(m.group(2))}"
         elif self.ref.endswith(".toml"):
             slug = Path(self.ref).stem
         else:
@@ -116,8 +116,9 @@ def _scenario_entries(text: str) -> list[tuple[str, list[str], str]]:
             refs = [f"{name}:{k}" for k in range(lo, hi + 1)]
             why = "" if refs else f"the range is empty; write {name}:LOW-HIGH with LOW <= HIGH"
             entries.append((item, refs, why))
-        elif item.startswith("random") and not _RANDOM.match(item):
-            entries.append((item, [], "not a random range; write random:SEED or random:LO-HI"))
+        elif item.startswith(("random", "busy")) and not _RANDOM.match(item):
+            gen = "busy" if item.startswith("busy") else "random"
+            entries.append((item, [], f"not a {gen} range; write {gen}:SEED or {gen}:LO-HI"))
         else:
             entries.append((item, [item], ""))
     if not entries:
