@@ -83,7 +83,7 @@ def _a(v: float) -> str:
     return f"{v:.6f}".rstrip("0").rstrip(".") if math.isfinite(v) else str(v)
 
 
-def _write_plain(spec: LotSpec, out: Path) -> tuple[Path, Path, Path]:
+def _write_plain(spec: LotSpec, out: Path, allow: str = "passenger") -> tuple[Path, Path, Path]:
     lay = spec.layout
     nod, edg, typ = out / "lot.nod.xml", out / "lot.edg.xml", out / "lot.typ.xml"
     lines = ["<nodes>"]
@@ -94,9 +94,9 @@ def _write_plain(spec: LotSpec, out: Path) -> tuple[Path, Path, Path]:
     typ.write_text(
         "<types>\n"
         f'    <type id="aisle" numLanes="1" speed="{_a(LOT_SPEED)}" width="{_a(w / 2)}" '
-        'priority="1" allow="passenger"/>\n'
+        f'priority="1" allow="{allow}"/>\n'
         f'    <type id="road" numLanes="1" speed="{_a(LOT_SPEED)}" width="{_a(w)}" '
-        'priority="1" allow="passenger"/>\n'
+        f'priority="1" allow="{allow}"/>\n'
         "</types>\n"
     )
     lines = ["<edges>"]
@@ -112,7 +112,9 @@ def _write_plain(spec: LotSpec, out: Path) -> tuple[Path, Path, Path]:
     return nod, edg, typ
 
 
-def _write_plain_area(plan: RoadPlan, out: Path) -> tuple[Path, Path, Path]:
+def _write_plain_area(
+    plan: RoadPlan, out: Path, allow: str = "passenger"
+) -> tuple[Path, Path, Path]:
     """Plain XML of a free area's road: nodes ``a``, ``b``; edges ``in`` (a -> b), ``out``."""
     nod, edg, typ = out / "lot.nod.xml", out / "lot.edg.xml", out / "lot.typ.xml"
     nod.write_text(
@@ -124,7 +126,7 @@ def _write_plain_area(plan: RoadPlan, out: Path) -> tuple[Path, Path, Path]:
     typ.write_text(
         "<types>\n"
         f'    <type id="lane" numLanes="1" speed="{_a(LOT_SPEED)}" width="{_a(LANE_WIDTH)}" '
-        'priority="1" allow="passenger"/>\n'
+        f'priority="1" allow="{allow}"/>\n'
         "</types>\n"
     )
     lines = ["<edges>"]
@@ -312,14 +314,17 @@ def build(scenario: Scenario, out_dir: str | os.PathLike[str]) -> BuiltScenario:
     out.mkdir(parents=True, exist_ok=True)
     spec = scenario.lot
     net_file = out / "lot.net.xml"
+    # SUMO places a person (person.moveToXY) only on a lane that allows pedestrians: the lanes
+    # allow them only in a scenario with pedestrians, so every other network stays as it was
+    allow = "passenger pedestrian" if scenario.pedestrians else "passenger"
     if spec is not None:
-        run_netconvert(*_write_plain(spec, out), net_file)
+        run_netconvert(*_write_plain(spec, out, allow), net_file)
         geometry = read_geometry(spec, net_file, scenario.obstacle_polygons)
     else:
         plan = scenario.road_plan()
         if plan is None or scenario.area is None:
             raise ScenarioError(f"scenario {scenario.name!r} has neither a lot nor an area")
-        run_netconvert(*_write_plain_area(plan, out), net_file)
+        run_netconvert(*_write_plain_area(plan, out, allow), net_file)
         area = ring_array(scenario.area)
         geometry = read_area_geometry(area, scenario.obstacle_polygons, net_file)
     start = scenario.ego_start

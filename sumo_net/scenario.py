@@ -30,6 +30,12 @@ from sumo_net.area import (
 from sumo_net.errors import ScenarioError
 from sumo_net.geometry import LotGeometry, analytic_geometry
 from sumo_net.lot import Bay, LotSpec, Pose
+from sumo_net.pedestrians import (
+    Pedestrian,
+    check_pedestrians,
+    pedestrians_from,
+    pedestrians_toml,
+)
 
 ID_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
 MAX_SPEED = 10.0  # [m/s] fastest background car allowed
@@ -133,6 +139,7 @@ class Scenario:
     goal: Pose | None = None  # goal as a rear-axle pose (instead of goal_bay)
     vehicle: VehicleSpec = field(default_factory=VehicleSpec)
     park: str = "any"  # "forward" | "reverse" | "any"
+    pedestrians: tuple[Pedestrian, ...] = ()  # [[pedestrian]] (sumo_net.pedestrians)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not ID_RE.match(self.name):
@@ -163,6 +170,7 @@ class Scenario:
             self._check_area()
         self._check_poses()
         self._check_traffic()
+        self._check_pedestrians()
 
     # -- either kind ---------------------------------------------------------------------------
     @property
@@ -341,6 +349,20 @@ class Scenario:
             ids.add(car.id)
             self._check_route(car.route, f"traffic {car.id!r} route")
 
+    def _check_pedestrians(self) -> None:
+        object.__setattr__(self, "pedestrians", tuple(self.pedestrians))
+        if not self.pedestrians:
+            return
+        ids: set[str] = set()
+        for p in self.pedestrians:
+            if not isinstance(p, Pedestrian):
+                raise ScenarioError(f"pedestrian entry {p!r} is not a Pedestrian")
+            if p.id in ids:
+                raise ScenarioError(f"pedestrian.id = {p.id!r} is used twice; ids must be unique")
+            ids.add(p.id)
+        inside = scenario_geometry(self).contains
+        check_pedestrians(self.pedestrians, self.lot, self.occupied, inside)
+
     def _check_route(self, route: tuple[str, ...], key: str) -> None:
         succ = self._successors()
         known = list(succ)
@@ -359,7 +381,7 @@ class Scenario:
 # TOML
 _TOP_KEYS = {
     "name", "timeout", "lot", "area", "obstacle", "vehicle", "ego", "occupancy", "traffic",
-    "leaving",
+    "leaving", "pedestrian",
 }  # fmt: skip
 _LOT_KEYS = {
     "rows", "bays_per_row", "bay_width", "bay_length", "aisle_width", "bay_angle",
@@ -542,6 +564,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "") -> Scenario:
         goal=goal,
         vehicle=vehicle,
         park=ego.get("park", "any"),
+        pedestrians=pedestrians_from(data.get("pedestrian", [])),
     )
 
 
@@ -643,6 +666,7 @@ def scenario_to_toml(scenario: Scenario) -> str:
     for lv in s.leaving:
         out += ["", "[[leaving]]", f"bay = {_toml_value(lv.bay)}"]
         out += [f"leave_time = {lv.leave_time!r}", f"route = {_toml_value(lv.route)}"]
+    out += pedestrians_toml(s.pedestrians)
     return "\n".join(out) + "\n"
 
 

@@ -15,7 +15,7 @@ from cosim.runs.recorder import STEP_COLUMNS, TRACK_COLUMNS
 TRACK_DTYPES = dict(
     zip(
         TRACK_COLUMNS,
-        ("int64", "float64", "str", "float64", "float64", "float64", "float64", "bool"),
+        ("int64", "float64", "str", "float64", "float64", "float64", "float64", "bool", "str"),
         strict=True,
     )
 )

@@ -6,6 +6,7 @@ Records are kept as tuples (cheap to append); pandas builds the DataFrames once,
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,7 @@ STEP_COLUMNS = (
     "heading_error",
     "gear",
 )
-TRACK_COLUMNS = ("step", "t", "id", "x", "y", "psi", "speed", "parked")
+TRACK_COLUMNS = ("step", "t", "id", "x", "y", "psi", "speed", "parked", "kind")
 
 
 class Recorder:
@@ -52,6 +53,7 @@ class Recorder:
     def __init__(self) -> None:
         self.steps: list[tuple] = []
         self.tracks: list[tuple] = []
+        self.min_person_clearance: float | None = None  # [m] over the run; None: nobody seen
 
     def record(self, obs: Observation, action: Action) -> None:
         """One step: what the world showed and what the driver did."""
@@ -89,7 +91,11 @@ class Recorder:
                 action.gear,
             )
         )
+        if obs.person_clearance is not None:
+            prev = self.min_person_clearance
+            self.min_person_clearance = min(obs.person_clearance, math.inf if prev is None else prev)
         cars = obs.others
+        kinds = ("car",) * len(cars) if cars.kinds is None else tuple(cars.kinds.tolist())
         for i, vid in enumerate(cars.ids):
             if not cars.parked[i] or obs.step == 0:
                 c = cars.centres[i]
@@ -103,6 +109,7 @@ class Recorder:
                         cars.headings[i],
                         cars.speeds[i],
                         bool(cars.parked[i]),
+                        kinds[i],
                     )
                 )
 
@@ -127,10 +134,17 @@ class Recorder:
             "fc_steps": sum(1 for m in modes if m != "NN"),
             "min_clearance_m": min(row[c["clearance"]] for row in steps),
             "min_boundary_clearance_m": min(row[c["boundary_clearance"]] for row in steps),
+            # [m] ego body to the nearest person over the run; None with no person in it
+            "min_person_clearance_m": _finite(self.min_person_clearance),
             "conflict_steps": sum(1 for row in steps if row[c["conflict"]]),
             "fc_fallback_steps": sum(1 for row in steps if not row[c["fc_fired"]]),
             **_gear_use(steps, c),
         }
+
+
+def _finite(value: float | None) -> float | None:
+    """``value``, or None where it is None or infinite (JSON has no Infinity)."""
+    return None if value is None or not math.isfinite(value) else value
 
 
 def _gear_use(steps: list[tuple], c: dict[str, int]) -> dict[str, Any]:

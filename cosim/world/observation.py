@@ -32,6 +32,8 @@ class OtherCars:
     moving: np.ndarray  # (n,) bool: not parked and faster than 0.05 m/s
     rects: np.ndarray  # (n, 4, 2) body rectangles [m]
     yaw_rates: np.ndarray  # (n,) [rad/s] from the change of heading over the last SUMO step
+    # (n,) "car" | "person" (cosim.world.pedestrians); None: every row is a car
+    kinds: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -57,6 +59,7 @@ class Observation:
     # cars waiting for the ego (held for it, or backing out of a bay and waiting): id -> the
     # rectangles (m, 4, 2) [m] of the way each will drive once the ego is out of it
     yielding: dict[str, np.ndarray] = field(default_factory=dict)
+    person_clearance: float | None = None  # [m] ego body to the nearest person; None: nobody
 
 
 @dataclass(frozen=True)

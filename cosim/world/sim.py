@@ -8,8 +8,9 @@ SUMO, reads every car, checks collisions with our own geometry, scans the sonar 
 period) and says whether the run has ended (:class:`Events`).
 
 Order inside one step (it fixes the step logs): kinematic step → yielding → ``moveToXY`` →
-``simulationStep`` → pull-outs → read SUMO → velocities → collision check and clearances → sonar
-(on controller ticks) → goal, collision and stall checks.
+pedestrians walked (``cosim.world.pedestrians``) → ``simulationStep`` → pull-outs → read SUMO
+→ velocities → collision check and clearances → sonar (on controller ticks) → goal, collision
+and stall checks.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from cosim.world.geometry import (
     polygon_segments_distance,
 )
 from cosim.world.observation import Context, Events, Observation, OtherCars
+from cosim.world.pedestrians import Walkers, join, vehicles_only
 from cosim.world.pullout import PullOut
 from cosim.world.traffic import VelocityEstimator, Yielding
 from sumo_net import BuiltScenario, LotGeometry, Scenario, build
@@ -167,6 +169,8 @@ class ParkingSim:
         )
         self._adapter.add_ego(self.state, nearest_edge(geometry.lanes, (start.x, start.y)))
         self._pullouts = [PullOut(car, geometry, *EGO_BODY) for car in scenario.leaving]
+        self._walkers = Walkers(scenario, cfg.vehicle)
+        self._person_clear: float | None = None
         self._t0 = self._adapter.time
         self._k = 0
         self._n_steps = int(round(scenario.timeout / cfg.step_length))
@@ -221,8 +225,11 @@ class ParkingSim:
         t_s = time.perf_counter()
         scripted = frozenset(p.twin_id for p in self._pullouts if p.phase != "driving")
         ego_rect = footprint(self.state, cfg.vehicle)
-        self._yielding.update(sim, self._cars, ego_rect, cfg, scripted)
+        self._yielding.update(sim, vehicles_only(self._cars), ego_rect, cfg, scripted)
         sim.place_ego(self.state)
+        if self._walkers:  # placed for the time the coming step ends at
+            t_next = sim.time - self._t0 + cfg.step_length
+            self._walkers.advance(sim.api, t_next, cfg.step_length, self.state)
         sim.step()
         self.timers["sumo"] += time.perf_counter() - t_s
         self._k += 1
@@ -240,10 +247,15 @@ class ParkingSim:
         for po in self._pullouts:
             po.update(sim, t, ego_rect)
         traffic = sim.traffic(skip={p.twin_id for p in self._pullouts if p.hidden})
+        kinds = None
+        if self._walkers:  # persons after the cars, kind "person"
+            traffic, kinds = join(traffic, self._walkers.read(sim.api))
         self.timers["sumo"] += time.perf_counter() - t_s
 
         t_c = time.perf_counter()
         self._cars = cars = self._velocities(traffic)
+        if kinds is not None:
+            self._cars = cars = replace(cars, kinds=kinds)
         clearance, boundary_clearance, collided = self._collisions(ego_rect, cars)
         self.timers["checks"] += time.perf_counter() - t_c
         tick = self._k % cfg.steps_per_control == 0
@@ -270,6 +282,7 @@ class ParkingSim:
             position_error=pos_err,
             heading_error=head_err,
             yielding=self._waiting_for_ego(),
+            person_clearance=self._person_clear,
         )
 
     def _waiting_for_ego(self) -> dict[str, np.ndarray]:
@@ -287,6 +300,8 @@ class ParkingSim:
             ego_rect, cars.rects, self._boundary, self._boundary_segments
         )
         clearance = float(clear.min()) if len(clear) else float("inf")
+        persons = np.zeros(len(clear), dtype=bool) if cars.kinds is None else cars.kinds == "person"
+        self._person_clear = float(clear[persons].min()) if persons.any() else None
         hit = np.nonzero(clear <= 0.0)[0]
         struck = None
         if self._obstacles:
