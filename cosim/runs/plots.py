@@ -270,7 +270,8 @@ def _navigation_figure(
     _lot(ax, geometry, parked, goal_bay)
     ax.plot(result.path[:, 0], result.path[:, 1], "--", color="0.4", lw=1.2, label="planned path")
     ax.plot(result.marks[:, 0], result.marks[:, 1], "o", color="0.4", ms=2.5)
-    for _vid, g in tracks[~tracks["parked"]].groupby("id", sort=True):
+    people = tracks["kind"] == "person" if "kind" in tracks else np.zeros(len(tracks), bool)
+    for _vid, g in tracks[~tracks["parked"] & ~people].groupby("id", sort=True):
         ax.plot(g["x"], g["y"], color="tab:green", lw=1.5, alpha=0.8)
         ax.plot(g["x"].iloc[-1], g["y"].iloc[-1], "s", color="tab:green", ms=5)
     pts = steps[["x", "y"]].to_numpy()
@@ -280,6 +281,7 @@ def _navigation_figure(
     for mode, colour in MODE_COLOURS.items():
         ax.plot([], [], color=colour, lw=3, label=f"ego: {mode}")
     ax.plot([], [], color="tab:green", lw=1.5, label="other cars")
+    _people(ax, tracks[people])
     _gear_marks(ax, steps, result.summary)
     _goal_zoom(zoom, steps, result, geometry, parked, goal_bay)
     s = result.summary
@@ -290,6 +292,15 @@ def _navigation_figure(
     )
     ax.legend(loc="upper right", fontsize=8)
     return _save(fig, out / "navigation.png")
+
+
+def _people(ax: Axes, rows: pd.DataFrame) -> None:
+    """People's tracks (dotted) and a small circle where each was last seen."""
+    for _pid, g in rows.groupby("id", sort=True):
+        ax.plot(g["x"], g["y"], ":", color="tab:purple", lw=1.2)
+        ax.plot(g["x"].iloc[-1], g["y"].iloc[-1], "o", color="tab:purple", ms=4, mfc="none")
+    if len(rows):
+        ax.plot([], [], ":o", color="tab:purple", ms=4, mfc="none", label="people")
 
 
 def _ego_rectangle(x: float, y: float, psi: float, summary: dict[str, Any]) -> np.ndarray:
