@@ -38,6 +38,7 @@ ERRAND = 30.0  # [s] a ``to_exit`` walker's stay at the exit when no duration is
 AISLE_MARGIN = 0.6  # [m] a walker along an aisle keeps this far from the row's edge
 DOOR_DEPTH = 1.5  # [m] from the bay's aisle edge to the car's door (a ``to_exit`` start)
 BOOT_GAP = 0.4  # [m] a ``standing`` walker stands this far out from the bay's aisle edge
+GATE_STOP = 1.0  # [m] a ``to_exit`` walker stops this far inside the exit gate (the lot's edge)
 KEYS = {"id", "kind", "start", "where", "to", "speed", "duration"}
 
 
@@ -208,7 +209,7 @@ def _across(lot: LotSpec, bay: Bay, start: np.ndarray) -> np.ndarray:
 
 def _to_exit(lot: LotSpec, bay: Bay) -> np.ndarray:
     """From ``bay``'s car door out to the aisle, along it at the row's edge, along the exit
-    side's connector road and the exit road to the gate."""
+    side's connector road and the exit road to ``GATE_STOP`` short of the gate."""
     layout = lot.layout
     edge_y, sign = _aisle_side(lot, bay)
     walk_y = edge_y + sign * AISLE_MARGIN
@@ -220,6 +221,7 @@ def _to_exit(lot: LotSpec, bay: Bay) -> np.ndarray:
     )
     top = layout.aisle_y[-1]
     gate = np.array(layout.nodes["gate" if lot.shared_gate else "gate_out"], dtype=float)
+    gate[0] -= outward * GATE_STOP
     pts = [door, [door[0], walk_y], [x_conn, walk_y], [x_conn, top], gate]
     out = [np.asarray(pts[0], dtype=float)]
     for p in pts[1:]:

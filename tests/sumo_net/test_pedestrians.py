@@ -22,6 +22,7 @@ from sumo_net import (
 from sumo_net.pedestrians import (
     AISLE_MARGIN,
     DRAW_SPEED,
+    GATE_STOP,
     KINDS,
     Pedestrian,
     Point,
@@ -121,7 +122,7 @@ def test_walks_follow_the_lot() -> None:
     bays = {b.id: b for b in layout.bays}
     # to_exit: from the door between r0b1 and r0b2 to the exit gate, a wait, and back
     out, errand, back = Pedestrian("a", "to_exit", 0.0, "r0b1", duration=7.0).legs(lot)
-    gate = np.array(layout.nodes["gate_out"])
+    gate = np.array(layout.nodes["gate_out"]) - [GATE_STOP, 0.0]  # the exit is east
     assert np.allclose(out.path[-1], gate) and np.allclose(back.path, out.path[::-1])
     assert errand.wait == 7.0 and len(errand.path) == 1
     door = 0.5 * (bays["r0b1"].entry + bays["r0b2"].entry)
