@@ -15,6 +15,7 @@ from sumo_net.geometry import (
     parked_footprints,
 )
 from sumo_net.lot import EGO_LENGTH, EGO_WIDTH, ISLAND_WIDTH, Bay, LotSpec, Pose
+from sumo_net.pedestrians import Pedestrian, draw_pedestrians
 from sumo_net.random_gen import is_solvable, random_scenario
 from sumo_net.resolve import resolve_scenario
 from sumo_net.scenario import (
@@ -44,6 +45,7 @@ __all__ = [
     "LotGeometry",
     "LotSpec",
     "NetBuildError",
+    "Pedestrian",
     "Pose",
     "RoadPlan",
     "Scenario",
@@ -54,6 +56,7 @@ __all__ = [
     "VehicleSpec",
     "analytic_geometry",
     "build",
+    "draw_pedestrians",
     "builtin_scenario",
     "find_binary",
     "import_tpcap",

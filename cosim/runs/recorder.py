@@ -93,7 +93,9 @@ class Recorder:
         )
         if obs.person_clearance is not None:
             prev = self.min_person_clearance
-            self.min_person_clearance = min(obs.person_clearance, math.inf if prev is None else prev)
+            self.min_person_clearance = min(
+                obs.person_clearance, math.inf if prev is None else prev
+            )
         cars = obs.others
         kinds = ("car",) * len(cars) if cars.kinds is None else tuple(cars.kinds.tolist())
         for i, vid in enumerate(cars.ids):

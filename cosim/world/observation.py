@@ -52,7 +52,7 @@ class Observation:
     sonar_cars: np.ndarray  # (n_beams,) [m] cars only (the supervisor's "too close")
     sonar_walls: np.ndarray  # (n_beams,) [m] lot boundary only
     control_tick: bool  # a controller period starts: the sonar was scanned in this step
-    clearance: float  # [m] ego body to the nearest car (<= 0: touching)
+    clearance: float  # [m] ego body to the nearest car or person (<= 0: touching)
     boundary_clearance: float  # [m] ego body to the lot boundary
     position_error: float  # [m] ego body centre to the nearest goal pose's body centre
     heading_error: float  # [rad] |ego heading - that goal's heading|

@@ -68,7 +68,6 @@ class Walker:
     present: bool = False
     finished: bool = False
     yielded: float = 0.0  # [s] waited for the ego in the current wait
-    yield_time: float = 0.0  # [s] waited for the ego over the whole walk
 
 
 def _polyline_point(path: np.ndarray, s: float) -> tuple[np.ndarray, float]:
@@ -78,7 +77,7 @@ def _polyline_point(path: np.ndarray, s: float) -> tuple[np.ndarray, float]:
     lens = np.hypot(seg[:, 0], seg[:, 1])
     cum = np.concatenate([[0.0], np.cumsum(lens)])
     s = min(max(s, 0.0), float(cum[-1]))
-    i = int(min(np.searchsorted(cum, s, side="right") - 1, len(seg) - 1))
+    i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(seg) - 1)
     u = (s - cum[i]) / max(float(lens[i]), 1e-12)
     return path[i] + u * seg[i], math.atan2(float(seg[i, 1]), float(seg[i, 0]))
 
@@ -178,7 +177,6 @@ class Walkers:
             return  # the ego's body is in the way: stand
         if self._yields(w, way, ego):
             w.yielded += dt
-            w.yield_time += dt
             return
         w.v = (new_s - w.done_on_leg) / dt
         w.done_on_leg, w.xy, w.psi = new_s, new_xy, new_psi
@@ -224,11 +222,6 @@ class Walkers:
             widths=np.full(n, PERSON_SIZE),
             parked=np.zeros(n, dtype=bool),
         )
-
-    @property
-    def yield_time(self) -> float:
-        """Seconds the walkers stood for the ego, all together."""
-        return sum(w.yield_time for w in self.walkers)
 
 
 def _start_of(leg: Leg) -> tuple[np.ndarray, float]:

@@ -64,7 +64,8 @@ def person_rows(obs: Observation) -> np.ndarray:
 def test_a_walker_goes_from_its_car_to_the_exit_and_back() -> None:
     sc = lot(
         ["r0b2", "r0b3"],
-        '[[pedestrian]]\nkind = "to_exit"\nstart = 0.5\nwhere = "r0b2"\nspeed = 1.2\nduration = 2.0',
+        '[[pedestrian]]\nkind = "to_exit"\nstart = 0.5\nwhere = "r0b2"\n'
+        "speed = 1.2\nduration = 2.0",
     )
     assert sc.lot is not None
     out, _, back = sc.pedestrians[0].legs(sc.lot)
@@ -201,7 +202,9 @@ def test_a_walker_waits_for_a_moving_ego_then_crosses() -> None:
     # front); the walker sets off when the ego is 4.5 m from the line
     sc = observer(sc, float(bay.entry[0]) - 9.0 - 3.6, ya + 0.2, 0.0)
     seen = drive_by(sc, 1.5, 16.0)
-    track = [(o.t, o.others.centres[person_rows(o)[0]], o.ego.x) for o in seen if len(person_rows(o))]
+    track = [
+        (o.t, o.others.centres[person_rows(o)[0]], o.ego.x) for o in seen if len(person_rows(o))
+    ]
     ys = np.array([p[1] for _, p, _ in track])
     # it stood (still on its own side of the ego's way) while the ego came by ...
     still = np.abs(np.diff(ys)) < 1e-9
@@ -231,3 +234,46 @@ def test_the_ego_reaches_its_goal_past_a_person_crossing_its_route() -> None:
     person_t = [row[1] for row in raw.tracks if row[-1] == "person"]
     during = (times >= min(person_t)) & (times <= max(person_t))
     assert speeds[during].min() <= 0.05  # it stood for the person
+
+
+def test_our_collision_check_names_the_person_hit() -> None:
+    """An ego driven straight into a person standing in the aisle (no driver to stop it):
+    the run ends as a collision with the person, by its SUMO id."""
+    sc = lot([], '[[pedestrian]]\nid = "bob"\nkind = "standing"\nstart = 0.0\nwhere = "r1b4"')
+    assert sc.lot is not None
+    bay = next(b for b in sc.lot.layout.bays if b.id == "r1b4")
+    # the ego's left side runs 0.3 m over the standing person's body
+    y = float(bay.entry[1]) - 0.4 - PERSON_SIZE / 2 + 0.3 - 0.9
+    sc = observer(sc, float(bay.entry[0]) - 8.0, y, 0.0)
+    config = RunConfig(seed=0, stall_time=None)
+    with ParkingSim(sc, config) as sim:
+        obs = sim.reset(seed=0)
+        for _ in range(100):
+            accel = float(np.clip((1.0 - obs.ego.v) / DT, -3.0, 1.5))
+            obs, events = sim.step(Command(0.0, accel))
+            if events.done:
+                break
+    assert events.collision == "ped_bob" and events.outcome == "collision"
+    assert obs.person_clearance == 0.0
+
+
+def test_a_background_car_stops_behind_a_person_on_its_lane() -> None:
+    """SUMO's own car following sees a person the world places on a lane: a car driving along
+    aisle 0 stops short of a person standing on its lane, and does not drive through."""
+    sc = lot(
+        [],
+        '[[traffic]]\nid = "a"\nroute = ["in", "a0e", "out"]\ndepart = 0.0\nspeed = 3.0\n'
+        '[[pedestrian]]\nkind = "standing"\nstart = 0.0\nwhere = { x = 32.0, y = 6.6 }',
+    )
+    assert sc.lot is not None
+    bay = next(b for b in sc.lot.layout.bays if b.id == "r1b6")
+    # the ego stands in a free bay out of the car's way
+    sc = observer(sc, float(bay.centre[0]), float(bay.centre[1]) - 1.35, math.pi / 2)
+    seen, _, _ = watch(sc, 20.0)
+    fronts = []
+    for o in seen:
+        if "car_a" in o.others.ids:
+            i = o.others.ids.index("car_a")
+            fronts.append(o.others.centres[i, 0] + o.others.lengths[i] / 2)
+    assert fronts and fronts[-1] == pytest.approx(max(fronts))  # it stands at the end
+    assert 32.0 - PERSON_SIZE / 2 - 2.0 < fronts[-1] < 32.0 - PERSON_SIZE / 2

@@ -95,7 +95,8 @@ where = "r1b5"
         ('kind = "to_exit"\nstart = 0\nwhere = { x = 30.0, y = 10.0 }', "give where = a bay"),
         ('kind = "crossing"\nstart = 0\nwhere = "r0b1"\nto = { x = 1.0, y = 1.0 }', "'to'"),
         (
-            'kind = "crossing"\nstart = 0\nwhere = { x = 30.0, y = 10.0 }\nto = { x = 30.0, y = 90.0 }',
+            'kind = "crossing"\nstart = 0\nwhere = { x = 30.0, y = 10.0 }\n'
+            "to = { x = 30.0, y = 90.0 }",
             "outside the drivable area",
         ),
         ('kind = "standing"\nstart = 0\nwhere = "r0b1"\nwalk = 1', "unknown key pedestrian.walk"),
@@ -194,6 +195,7 @@ def test_lanes_allow_pedestrians_only_with_pedestrians(tmp_path: Path) -> None:
         sc, pedestrians=(Pedestrian("a", "standing", 0.0, Point(30.0, 8.25)),)
     )
     build(with_peds, tmp_path / "peds")
+
     def walkable(folder: str) -> set[bool]:
         net = sumolib.net.readNet(str(tmp_path / folder / "lot.net.xml"))
         return {lane.allows("pedestrian") for e in net.getEdges() for lane in e.getLanes()}
