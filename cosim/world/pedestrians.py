@@ -22,8 +22,8 @@ plus ``YIELD_MARGIN``, and ``YIELD_MARGIN`` wider on each side — and the ego m
 than ``EGO_STOPPED``. A walker already in the zone walks on (it clears the way rather than
 stopping in it); an ego that stops is taken as letting the walker go. A walker waits at most
 ``MAX_WAIT`` seconds in one go, then walks on whatever the ego does (it never freezes for a
-creeping ego); it never walks into the ego's body (it stands while its next step would touch
-it). Tests: ``tests/cosim/test_pedestrians.py``.
+creeping ego); it never walks up to the ego's body (it stands while its next step would take
+it closer than ``TOUCH`` to it). Tests: ``tests/cosim/test_pedestrians.py``.
 """
 
 from __future__ import annotations
@@ -100,16 +100,25 @@ def swept_zone(
     return rear, front, params.width / 2.0 + margin
 
 
-def in_zone(
-    points: np.ndarray, state: VehicleState, zone: tuple[float, float, float], grow: float
+def zone_distance(
+    points: np.ndarray, state: VehicleState, zone: tuple[float, float, float]
 ) -> np.ndarray:
-    """Which points (n, 2) [m] lie within ``grow`` [m] of the ego-frame rectangle ``zone``."""
+    """Distance [m] from each point (n, 2) to the ego-frame rectangle ``zone`` (0 inside)."""
     c, s = math.cos(state.psi), math.sin(state.psi)
     d = points - np.array([state.x, state.y])
     lx = d[:, 0] * c + d[:, 1] * s
     ly = -d[:, 0] * s + d[:, 1] * c
     rear, front, half = zone
-    return (lx >= rear - grow) & (lx <= front + grow) & (np.abs(ly) <= half + grow)
+    out_x = np.maximum(np.maximum(rear - lx, lx - front), 0.0)
+    out_y = np.maximum(np.abs(ly) - half, 0.0)
+    return np.hypot(out_x, out_y)
+
+
+def in_zone(
+    points: np.ndarray, state: VehicleState, zone: tuple[float, float, float], grow: float
+) -> np.ndarray:
+    """Which points (n, 2) [m] lie within ``grow`` [m] of the ego-frame rectangle ``zone``."""
+    return zone_distance(points, state, zone) <= grow
 
 
 class Walkers:
@@ -173,8 +182,10 @@ class Walkers:
         new_s = min(w.done_on_leg + w.speed * dt, length)
         new_xy, new_psi = _polyline_point(leg.path, new_s)
         body = swept_zone(ego, self.params, 0.0, 0.0)
-        if in_zone(new_xy[None, :], ego, body, PERSON_SIZE / 2 + TOUCH)[0]:
-            return  # the ego's body is in the way: stand
+        assert w.xy is not None
+        gap_new, gap_now = zone_distance(np.vstack([new_xy, w.xy]), ego, body)
+        if gap_new < PERSON_SIZE / 2 + TOUCH and gap_new < gap_now:
+            return  # the step would take it up to the ego's body: stand
         if self._yields(w, way, ego):
             w.yielded += dt
             return

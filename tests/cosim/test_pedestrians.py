@@ -16,7 +16,7 @@ from cosim.drivers.base import Action
 from cosim.runs.frames import RunResult
 from cosim.runs.loop import run_scenario
 from cosim.world.observation import Context, Observation
-from cosim.world.pedestrians import MAX_WAIT, PERSON_SIZE
+from cosim.world.pedestrians import MAX_WAIT, PERSON_SIZE, TOUCH
 from sumo_net import Pose, Scenario, builtin_scenario, scenario_from_dict
 from sumo_net.pedestrians import Pedestrian
 
@@ -277,3 +277,25 @@ def test_a_background_car_stops_behind_a_person_on_its_lane() -> None:
             fronts.append(o.others.centres[i, 0] + o.others.lengths[i] / 2)
     assert fronts and fronts[-1] == pytest.approx(max(fronts))  # it stands at the end
     assert 32.0 - PERSON_SIZE / 2 - 2.0 < fronts[-1] < 32.0 - PERSON_SIZE / 2
+
+
+def test_a_walker_waits_for_a_creeping_ego_no_longer_than_max_wait() -> None:
+    """The ego creeps at 0.15 m/s towards the walker's crossing line: the walker yields for
+    MAX_WAIT, then walks on (it never freezes for an ego that takes ~40 s to pass) and stops
+    short of the ego's body, never touching it."""
+    sc = lot([], '[[pedestrian]]\nkind = "crossing"\nstart = 0.0\nwhere = "r1b3"')
+    assert sc.lot is not None
+    ya = sc.lot.layout.aisle_y[0]
+    bay = next(b for b in sc.lot.layout.bays if b.id == "r1b3")
+    sc = observer(sc, float(bay.entry[0]) - 1.0 - 3.6, ya + 0.2, 0.0)  # front 1 m short
+    seen = drive_by(sc, 0.15, 16.0)
+    track = [(o.t, o.others.centres[person_rows(o)[0], 1]) for o in seen if len(person_rows(o))]
+    t = np.array([p[0] for p in track])
+    ys = np.array([p[1] for p in track])
+    moved = np.nonzero(np.abs(ys - ys[0]) > 1e-9)[0]
+    assert len(moved)
+    first_move = t[moved[0]] - t[0]
+    assert MAX_WAIT - 0.3 <= first_move <= MAX_WAIT + 0.3
+    clearances = [o.person_clearance for o in seen if o.person_clearance is not None]
+    assert min(clearances) >= TOUCH - 0.02
+    assert ys[-1] < ys[0] - 0.5  # it stepped on towards the ego's side of the aisle
