@@ -23,7 +23,8 @@ than ``EGO_STOPPED``. A walker already in the zone walks on (it clears the way r
 stopping in it); an ego that stops is taken as letting the walker go. A walker waits at most
 ``MAX_WAIT`` seconds in one go, then walks on whatever the ego does (it never freezes for a
 creeping ego); it never walks up to the ego's body (it stands while its next step would take
-it closer than ``TOUCH`` to it). Tests: ``tests/cosim/test_pedestrians.py``.
+it closer than ``TOUCH`` to it), and one whose walk starts under the ego appears once the ego
+has left. Tests: ``tests/cosim/test_pedestrians.py``.
 """
 
 from __future__ import annotations
@@ -142,6 +143,8 @@ class Walkers:
             if w.finished or t < w.start - 1e-9:
                 continue
             if not w.present:
+                if self._touches(_start_of(w.legs[0])[0], ego):
+                    continue  # nobody appears under (or against) the ego's body: later
                 self._add(api, w)
             else:
                 self._step(w, dt, ego)
@@ -152,6 +155,11 @@ class Walkers:
             assert w.xy is not None
             angle = (90.0 - math.degrees(w.psi)) % 360.0
             api.person.moveToXY(w.sumo_id, "", float(w.xy[0]), float(w.xy[1]), angle, 2)
+
+    def _touches(self, xy: np.ndarray, ego: VehicleState) -> bool:
+        """Whether a person's body at ``xy`` comes closer than ``TOUCH`` to the ego's body."""
+        body = swept_zone(ego, self.params, 0.0, 0.0)
+        return bool(zone_distance(xy[None, :], ego, body)[0] < PERSON_SIZE / 2 + TOUCH)
 
     def _add(self, api: Any, w: Walker) -> None:
         if not self._typed:

@@ -299,3 +299,13 @@ def test_a_walker_waits_for_a_creeping_ego_no_longer_than_max_wait() -> None:
     clearances = [o.person_clearance for o in seen if o.person_clearance is not None]
     assert min(clearances) >= TOUCH - 0.02
     assert ys[-1] < ys[0] - 0.5  # it stepped on towards the ego's side of the aisle
+
+
+def test_a_walker_whose_start_is_under_the_ego_appears_once_it_has_left() -> None:
+    sc = lot([], '[[pedestrian]]\nkind = "standing"\nstart = 0.0\nwhere = { x = 28.0, y = 8.25 }')
+    sc = observer(sc, 28.0 - 1.35, 8.25, 0.0)  # the ego's body centre on the person's spot
+    seen = drive_by(sc, 1.5, 6.0)  # asserts no collision on the way
+    present = np.array([len(person_rows(o)) > 0 for o in seen])
+    assert not present[0] and present[-1]
+    first = seen[int(np.argmax(present))]
+    assert first.person_clearance is not None and first.person_clearance >= TOUCH - 1e-6
