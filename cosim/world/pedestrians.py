@@ -23,8 +23,10 @@ than ``EGO_STOPPED``. A walker already in the zone walks on (it clears the way r
 stopping in it); an ego that stops is taken as letting the walker go. A walker waits at most
 ``MAX_WAIT`` seconds in one go, then walks on whatever the ego does (it never freezes for a
 creeping ego); it never walks up to the ego's body (it stands while its next step would take
-it closer than ``TOUCH`` to it), and one whose walk starts under the ego appears once the ego
-has left. Tests: ``tests/cosim/test_pedestrians.py``.
+it closer than ``TOUCH`` to it); one that a standing ego's body blocks for ``DETOUR_AFTER``
+walks round the body's nearer end (a person does not wait for a stopped car to move; a moving
+one it lets pass); one whose walk starts under the ego appears once the ego has left.
+Tests: ``tests/cosim/test_pedestrians.py``.
 """
 
 from __future__ import annotations
@@ -50,6 +52,8 @@ EGO_STOPPED = 0.1  # [m/s] an ego slower than this lets walkers go
 MAX_WAIT = 10.0  # [s] longest a walker yields in one go
 TOUCH = 0.1  # [m] a walker stands rather than come closer than this to the ego's body
 PROBE = 0.25  # [m] between the points of its way a walker tests
+DETOUR_AFTER = 1.0  # [s] a walker a standing ego's body blocks this long walks round it
+DETOUR_GAP = 0.3  # [m] more than TOUCH between a walker going round the ego and its body
 
 
 @dataclass
@@ -60,7 +64,7 @@ class Walker:
     sumo_id: str
     start: float  # [s]
     speed: float  # [m/s]
-    legs: tuple[Leg, ...]
+    legs: list[Leg]
     leg: int = 0
     done_on_leg: float = 0.0  # [m] along a walk leg, [s] into a wait leg
     xy: np.ndarray | None = None  # (2,) [m] body centre
@@ -69,6 +73,7 @@ class Walker:
     present: bool = False
     finished: bool = False
     yielded: float = 0.0  # [s] waited for the ego in the current wait
+    blocked: float = 0.0  # [s] stood against the ego's body
 
 
 def _polyline_point(path: np.ndarray, s: float) -> tuple[np.ndarray, float]:
@@ -81,6 +86,11 @@ def _polyline_point(path: np.ndarray, s: float) -> tuple[np.ndarray, float]:
     i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(seg) - 1)
     u = (s - cum[i]) / max(float(lens[i]), 1e-12)
     return path[i] + u * seg[i], math.atan2(float(seg[i, 1]), float(seg[i, 0]))
+
+
+def _cumulative(path: np.ndarray) -> np.ndarray:
+    """Arc length [m] of ``path`` (k, 2) at each of its points."""
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
 
 
 def _length(path: np.ndarray) -> float:
@@ -128,7 +138,8 @@ class Walkers:
     def __init__(self, scenario: Scenario, params: VehicleParams) -> None:
         self.params = params
         self.walkers = [
-            Walker(p.sumo_id, p.start, p.speed, p.legs(scenario.lot)) for p in scenario.pedestrians
+            Walker(p.sumo_id, p.start, p.speed, list(p.legs(scenario.lot)))
+            for p in scenario.pedestrians
         ]
         self._typed = False
 
@@ -193,7 +204,11 @@ class Walkers:
         assert w.xy is not None
         gap_new, gap_now = zone_distance(np.vstack([new_xy, w.xy]), ego, body)
         if gap_new < PERSON_SIZE / 2 + TOUCH and gap_new < gap_now:
-            return  # the step would take it up to the ego's body: stand
+            w.blocked += dt  # the step would take it up to the ego's body: stand
+            if w.blocked >= DETOUR_AFTER - 1e-9 and abs(ego.v) <= EGO_STOPPED:
+                self._detour(w, ego)
+            return
+        w.blocked = 0.0
         if self._yields(w, way, ego):
             w.yielded += dt
             return
@@ -201,6 +216,44 @@ class Walkers:
         w.done_on_leg, w.xy, w.psi = new_s, new_xy, new_psi
         if new_s >= length - 1e-9:
             self._next_leg(w)
+
+    def _detour(self, w: Walker, ego: VehicleState) -> None:
+        """Replace the rest of ``w``'s leg up to where it leaves the ego's body by a way round
+        the body's nearer end (front or rear), ``PERSON_SIZE / 2 + TOUCH + DETOUR_GAP`` clear of
+        it. Nothing changes where the leg ends at the ego (it stands on)."""
+        assert w.xy is not None
+        leg = w.legs[w.leg]
+        length = _length(leg.path)
+        body = swept_zone(ego, self.params, 0.0, 0.0)
+        gap = PERSON_SIZE / 2 + TOUCH + DETOUR_GAP
+        ss = np.append(np.arange(w.done_on_leg, length, PROBE), length)
+        pts = np.array([_polyline_point(leg.path, x)[0] for x in ss])
+        dist = zone_distance(pts, ego, body)
+        near = np.nonzero(dist < gap)[0]
+        if not len(near):
+            return
+        after = np.nonzero((dist >= gap) & (np.arange(len(ss)) > near[0]))[0]
+        if not len(after):
+            return
+        s_back = float(ss[after[0]])
+        c, sn = math.cos(ego.psi), math.sin(ego.psi)
+        rot = np.array([[c, -sn], [sn, c]])  # ego frame -> world
+        origin = np.array([ego.x, ego.y])
+        lx0, ly0 = rot.T @ (w.xy - origin)
+        lx1, ly1 = rot.T @ (pts[after[0]] - origin)
+        rear, front, half = body
+        ends = (front + gap, rear - gap)
+        x_end = min(ends, key=lambda x: abs(lx0 - x) + abs(x - lx1))
+
+        def out(ly: float) -> float:  # a side's lateral offset, at least gap beside the body
+            return math.copysign(max(abs(ly), half + gap), ly)
+
+        local = np.array([[x_end, out(ly0)], [x_end, out(ly1)]])
+        way = origin + local @ rot.T
+        rest = [p for p, x in zip(leg.path, _cumulative(leg.path), strict=True) if x > s_back]
+        w.legs[w.leg] = Leg(np.vstack([w.xy, way, pts[after[0]], *rest]))
+        w.done_on_leg = 0.0
+        w.blocked = 0.0
 
     def _yields(self, w: Walker, way: np.ndarray, ego: VehicleState) -> bool:
         """Whether ``w`` stands for the ego this step (the yield rule). Its wait clock runs while

@@ -309,3 +309,21 @@ def test_a_walker_whose_start_is_under_the_ego_appears_once_it_has_left() -> Non
     assert not present[0] and present[-1]
     first = seen[int(np.argmax(present))]
     assert first.person_clearance is not None and first.person_clearance >= TOUCH - 1e-6
+
+
+def test_a_walker_walks_round_a_standing_ego_across_its_way() -> None:
+    """The ego stands across a crossing walker's line (its body centre on it): the walker stops
+    short of the body, walks round its nearer end, and finishes its crossing on the far side."""
+    sc = lot([], '[[pedestrian]]\nkind = "crossing"\nstart = 0.0\nwhere = "r1b3"')
+    assert sc.lot is not None
+    ya = sc.lot.layout.aisle_y[0]
+    bay = next(b for b in sc.lot.layout.bays if b.id == "r1b3")
+    (leg,) = sc.pedestrians[0].legs(sc.lot)
+    sc = observer(sc, float(bay.entry[0]) - 1.0, ya, 0.0)  # the body's front half on the line
+    seen, _, _ = watch(sc, 20.0)
+    track = np.array([o.others.centres[person_rows(o)[0]] for o in seen if len(person_rows(o))])
+    clearances = [o.person_clearance for o in seen if o.person_clearance is not None]
+    assert min(clearances) >= TOUCH - 0.02
+    assert np.abs(track[:, 0] - leg.path[0][0]).max() > 1.0  # it left its line to go round
+    assert np.allclose(track[-1], leg.path[-1], atol=0.15)  # and reached the far side
+    assert not len(person_rows(seen[-1]))  # its walk is over
