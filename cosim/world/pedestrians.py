@@ -23,7 +23,7 @@ than ``EGO_STOPPED``. A walker already in the zone walks on (it clears the way r
 stopping in it); an ego that stops is taken as letting the walker go. A walker waits at most
 ``MAX_WAIT`` seconds in one go, then walks on whatever the ego does (it never freezes for a
 creeping ego); it never walks up to the ego's body (it stands while its next step would take
-it closer than ``TOUCH`` to it); one that a standing ego's body blocks for ``DETOUR_AFTER``
+it closer than ``KEEP_CLEAR`` to it); one that a standing ego's body blocks for ``DETOUR_AFTER``
 walks round the body's nearer end (a person does not wait for a stopped car to move; a moving
 one it lets pass); one whose walk starts under the ego appears once the ego has left.
 Tests: ``tests/cosim/test_pedestrians.py``.
@@ -50,10 +50,12 @@ YIELD_MARGIN = 0.5  # [m] the swept zone's margin around the ego's body
 LOOKAHEAD = 1.5  # [m] of its own way a walker checks against the swept zone
 EGO_STOPPED = 0.1  # [m/s] an ego slower than this lets walkers go
 MAX_WAIT = 10.0  # [s] longest a walker yields in one go
-TOUCH = 0.1  # [m] a walker stands rather than come closer than this to the ego's body
+# [m] a walker stands rather than come closer than this to the ego's body (as the ego's swept
+# zone keeps it from a moving ego)
+KEEP_CLEAR = YIELD_MARGIN
 PROBE = 0.25  # [m] between the points of its way a walker tests
 DETOUR_AFTER = 1.0  # [s] a walker a standing ego's body blocks this long walks round it
-DETOUR_GAP = 0.3  # [m] more than TOUCH between a walker going round the ego and its body
+DETOUR_GAP = 0.3  # [m] more than KEEP_CLEAR between a walker going round the ego and its body
 
 
 @dataclass
@@ -168,9 +170,9 @@ class Walkers:
             api.person.moveToXY(w.sumo_id, "", float(w.xy[0]), float(w.xy[1]), angle, 2)
 
     def _touches(self, xy: np.ndarray, ego: VehicleState) -> bool:
-        """Whether a person's body at ``xy`` comes closer than ``TOUCH`` to the ego's body."""
+        """Whether a person's body at ``xy`` comes closer than ``KEEP_CLEAR`` to the ego's body."""
         body = swept_zone(ego, self.params, 0.0, 0.0)
-        return bool(zone_distance(xy[None, :], ego, body)[0] < PERSON_SIZE / 2 + TOUCH)
+        return bool(zone_distance(xy[None, :], ego, body)[0] < PERSON_SIZE / 2 + KEEP_CLEAR)
 
     def _add(self, api: Any, w: Walker) -> None:
         if not self._typed:
@@ -203,7 +205,7 @@ class Walkers:
         body = swept_zone(ego, self.params, 0.0, 0.0)
         assert w.xy is not None
         gap_new, gap_now = zone_distance(np.vstack([new_xy, w.xy]), ego, body)
-        if gap_new < PERSON_SIZE / 2 + TOUCH and gap_new < gap_now:
+        if gap_new < PERSON_SIZE / 2 + KEEP_CLEAR and gap_new < gap_now:
             w.blocked += dt  # the step would take it up to the ego's body: stand
             if w.blocked >= DETOUR_AFTER - 1e-9 and abs(ego.v) <= EGO_STOPPED:
                 self._detour(w, ego)
@@ -219,13 +221,13 @@ class Walkers:
 
     def _detour(self, w: Walker, ego: VehicleState) -> None:
         """Replace the rest of ``w``'s leg up to where it leaves the ego's body by a way round
-        the body's nearer end (front or rear), ``PERSON_SIZE / 2 + TOUCH + DETOUR_GAP`` clear of
-        it. Nothing changes where the leg ends at the ego (it stands on)."""
+        the body's nearer end (front or rear), ``PERSON_SIZE / 2 + KEEP_CLEAR + DETOUR_GAP``
+        from it. Nothing changes where the leg ends at the ego (it stands on)."""
         assert w.xy is not None
         leg = w.legs[w.leg]
         length = _length(leg.path)
         body = swept_zone(ego, self.params, 0.0, 0.0)
-        gap = PERSON_SIZE / 2 + TOUCH + DETOUR_GAP
+        gap = PERSON_SIZE / 2 + KEEP_CLEAR + DETOUR_GAP
         ss = np.append(np.arange(w.done_on_leg, length, PROBE), length)
         pts = np.array([_polyline_point(leg.path, x)[0] for x in ss])
         dist = zone_distance(pts, ego, body)

@@ -16,7 +16,7 @@ from cosim.drivers.base import Action
 from cosim.runs.frames import RunResult
 from cosim.runs.loop import run_scenario
 from cosim.world.observation import Context, Observation
-from cosim.world.pedestrians import MAX_WAIT, PERSON_SIZE, TOUCH
+from cosim.world.pedestrians import KEEP_CLEAR, MAX_WAIT, PERSON_SIZE
 from sumo_net import Pose, Scenario, builtin_scenario, scenario_from_dict
 from sumo_net.pedestrians import Pedestrian
 
@@ -297,7 +297,7 @@ def test_a_walker_waits_for_a_creeping_ego_no_longer_than_max_wait() -> None:
     first_move = t[moved[0]] - t[0]
     assert MAX_WAIT - 0.3 <= first_move <= MAX_WAIT + 0.3
     clearances = [o.person_clearance for o in seen if o.person_clearance is not None]
-    assert min(clearances) >= TOUCH - 0.02
+    assert min(clearances) >= KEEP_CLEAR - 0.02
     assert ys[-1] < ys[0] - 0.5  # it stepped on towards the ego's side of the aisle
 
 
@@ -308,7 +308,7 @@ def test_a_walker_whose_start_is_under_the_ego_appears_once_it_has_left() -> Non
     present = np.array([len(person_rows(o)) > 0 for o in seen])
     assert not present[0] and present[-1]
     first = seen[int(np.argmax(present))]
-    assert first.person_clearance is not None and first.person_clearance >= TOUCH - 1e-6
+    assert first.person_clearance is not None and first.person_clearance >= KEEP_CLEAR - 1e-6
 
 
 def test_a_walker_walks_round_a_standing_ego_across_its_way() -> None:
@@ -323,7 +323,7 @@ def test_a_walker_walks_round_a_standing_ego_across_its_way() -> None:
     seen, _, _ = watch(sc, 20.0)
     track = np.array([o.others.centres[person_rows(o)[0]] for o in seen if len(person_rows(o))])
     clearances = [o.person_clearance for o in seen if o.person_clearance is not None]
-    assert min(clearances) >= TOUCH - 0.02
+    assert min(clearances) >= KEEP_CLEAR - 0.02
     assert np.abs(track[:, 0] - leg.path[0][0]).max() > 1.0  # it left its line to go round
     assert np.allclose(track[-1], leg.path[-1], atol=0.15)  # and reached the far side
     assert not len(person_rows(seen[-1]))  # its walk is over
