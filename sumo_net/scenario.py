@@ -31,6 +31,12 @@ from sumo_net.arrivals import ArrivingCar, Demand, arrival_edge
 from sumo_net.errors import ScenarioError
 from sumo_net.geometry import LotGeometry, analytic_geometry
 from sumo_net.lot import Bay, LotSpec, Pose
+from sumo_net.pedestrians import (
+    Pedestrian,
+    check_pedestrians,
+    pedestrians_from,
+    pedestrians_toml,
+)
 
 ID_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
 MAX_SPEED = 10.0  # [m/s] fastest background car allowed
@@ -138,6 +144,7 @@ class Scenario:
     # [s] a car held for the ego this long while the ego stands still gets the right of way
     # once the ego's body is out of its path ([yielding] release_after); None: held until free
     release_held_after: float | None = None
+    pedestrians: tuple[Pedestrian, ...] = ()  # [[pedestrian]] (sumo_net.pedestrians)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not ID_RE.match(self.name):
@@ -171,6 +178,7 @@ class Scenario:
             self._check_area()
         self._check_poses()
         self._check_traffic()
+        self._check_pedestrians()
 
     # -- either kind ---------------------------------------------------------------------------
     @property
@@ -382,6 +390,20 @@ class Scenario:
             ids.add(car.id)
             self._check_route(car.route, f"traffic {car.id!r} route")
 
+    def _check_pedestrians(self) -> None:
+        object.__setattr__(self, "pedestrians", tuple(self.pedestrians))
+        if not self.pedestrians:
+            return
+        ids: set[str] = set()
+        for p in self.pedestrians:
+            if not isinstance(p, Pedestrian):
+                raise ScenarioError(f"pedestrian entry {p!r} is not a Pedestrian")
+            if p.id in ids:
+                raise ScenarioError(f"pedestrian.id = {p.id!r} is used twice; ids must be unique")
+            ids.add(p.id)
+        inside = scenario_geometry(self).contains
+        check_pedestrians(self.pedestrians, self.lot, self.occupied, inside)
+
     def _check_route(self, route: tuple[str, ...], key: str) -> None:
         succ = self._successors()
         known = list(succ)
@@ -400,7 +422,7 @@ class Scenario:
 # TOML
 _TOP_KEYS = {
     "name", "timeout", "lot", "area", "obstacle", "vehicle", "ego", "occupancy", "traffic",
-    "leaving", "arriving", "demand", "yielding",
+    "leaving", "arriving", "demand", "yielding", "pedestrian",
 }  # fmt: skip
 _LOT_KEYS = {
     "rows", "bays_per_row", "bay_width", "bay_length", "aisle_width", "bay_angle",
@@ -613,6 +635,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "") -> Scenario:
         park=ego.get("park", "any"),
         arriving=tuple(_arriving_from(data)),
         release_held_after=_release_from(data),
+        pedestrians=pedestrians_from(data.get("pedestrian", [])),
     )
     demand = _demand_from(data)
     if demand is None:
@@ -725,6 +748,7 @@ def scenario_to_toml(scenario: Scenario) -> str:
         out += [f"speed = {a.speed!r}", f"park = {_toml_value(a.park)}"]
     if s.release_held_after is not None:
         out += ["", "[yielding]", f"release_after = {s.release_held_after!r}"]
+    out += pedestrians_toml(s.pedestrians)
     return "\n".join(out) + "\n"
 
 

@@ -34,6 +34,7 @@ PARKED_COLOUR = "#3b4a63"  # parked cars: filled slate, apart from the moving us
 # its last position. A new kind is one more entry here.
 ROAD_USER_STYLES: dict[str, tuple[str, str, tuple[float, float]]] = {
     "car": ("tab:green", "moving cars (last position filled)", (4.5, 1.8)),
+    "person": ("tab:purple", "people (last position filled)", (0.5, 0.5)),
 }
 
 

@@ -33,6 +33,8 @@ class OtherCars:
     moving: np.ndarray  # (n,) bool: not parked and faster than 0.05 m/s
     rects: np.ndarray  # (n, 4, 2) body rectangles [m]
     yaw_rates: np.ndarray  # (n,) [rad/s] from the change of heading over the last SUMO step
+    # (n,) "car" | "person" (cosim.world.pedestrians); None: every row is a car
+    kinds: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -51,7 +53,7 @@ class Observation:
     sonar_cars: np.ndarray  # (n_beams,) [m] cars only (the supervisor's "too close")
     sonar_walls: np.ndarray  # (n_beams,) [m] lot boundary only
     control_tick: bool  # a controller period starts: the sonar was scanned in this step
-    clearance: float  # [m] ego body to the nearest car (<= 0: touching)
+    clearance: float  # [m] ego body to the nearest car or person (<= 0: touching)
     boundary_clearance: float  # [m] ego body to the lot boundary
     position_error: float  # [m] ego body centre to the nearest goal pose's body centre
     heading_error: float  # [rad] |ego heading - that goal's heading|
@@ -60,6 +62,7 @@ class Observation:
     yielding: dict[str, np.ndarray] = field(default_factory=dict)
     # the same cars: id -> run time [s] since which it has waited for the ego without a break
     waiting_since: dict[str, float] = field(default_factory=dict)
+    person_clearance: float | None = None  # [m] ego body to the nearest person; None: nobody
 
 
 @dataclass(frozen=True)

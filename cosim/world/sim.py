@@ -8,9 +8,9 @@ SUMO, reads every car, checks collisions with our own geometry, scans the sonar 
 period) and says whether the run has ended (:class:`Events`).
 
 Order inside one step (it fixes the step logs): kinematic step → yielding → ``moveToXY`` →
-``simulationStep`` → pull-outs and arrivals (:class:`cosim.world.users.RoadUsers`) → read SUMO →
-velocities → collision check and clearances → sonar
-(on controller ticks) → goal, collision and stall checks.
+pedestrians walked (``cosim.world.pedestrians``) → ``simulationStep`` → pull-outs and arrivals
+(:class:`cosim.world.users.RoadUsers`) → read SUMO → velocities → collision check and clearances →
+sonar (on controller ticks) → goal, collision and stall checks.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from cosim.world.geometry import (
     polygon_segments_distance,
 )
 from cosim.world.observation import Context, Events, Observation, OtherCars
+from cosim.world.pedestrians import Walkers, join, vehicles_only
 from cosim.world.traffic import VelocityEstimator
 from cosim.world.users import RoadUsers
 from sumo_net import BuiltScenario, LotGeometry, Scenario, build
@@ -170,6 +171,8 @@ class ParkingSim:
         self._adapter.add_ego(self.state, nearest_edge(geometry.lanes, (start.x, start.y)))
         self._users = RoadUsers(scenario, geometry, EGO_BODY)
         self._cars: OtherCars | None = None
+        self._walkers = Walkers(scenario, cfg.vehicle)
+        self._person_clear: float | None = None
         self._t0 = self._adapter.time
         self._k = 0
         self._end = EndCheck(cfg, scenario, goals)
@@ -214,11 +217,15 @@ class ParkingSim:
         self.timers["kinematics"] += time.perf_counter() - t_c
         t_s = time.perf_counter()
         ego_rect = footprint(self.state, cfg.vehicle)
-        if self._cars is not None:
-            self._users.yield_to(sim, self._cars, ego_rect, cfg)
+        if self._cars is not None:  # background traffic yields to the ego, not to people
+            vehicles = vehicles_only(self._cars)
+            self._users.yield_to(sim, vehicles, ego_rect, cfg)
             still = abs(self.state.v) <= cfg.goal_speed_tol
-            self._users.grant(self._cars, ego_rect, still, cfg.step_length)
+            self._users.grant(vehicles, ego_rect, still, cfg.step_length)
         sim.place_ego(self.state)
+        if self._walkers:  # placed for the time the coming step ends at
+            t_next = sim.time - self._t0 + cfg.step_length
+            self._walkers.advance(sim.api, t_next, cfg.step_length, self.state)
         sim.step()
         self.timers["sumo"] += time.perf_counter() - t_s
         self._k += 1
@@ -236,10 +243,15 @@ class ParkingSim:
         users = self._users
         users.update(sim, t, ego_rect, self._cars)
         traffic = users.add_parked(sim.traffic(skip=users.hidden()))
+        kinds = None
+        if self._walkers:  # persons after the cars, kind "person"
+            traffic, kinds = join(traffic, self._walkers.read(sim.api))
         self.timers["sumo"] += time.perf_counter() - t_s
 
         t_c = time.perf_counter()
         self._cars = cars = self._velocities(traffic)
+        if kinds is not None:
+            self._cars = cars = replace(cars, kinds=kinds)
         clearance, boundary_clearance, collided = self._collisions(ego_rect, cars)
         waiting = users.waiting_for_ego()
         users.book.update(set(waiting), round(t, 6), cfg.step_length)
@@ -271,6 +283,7 @@ class ParkingSim:
             heading_error=head_err,
             yielding=waiting,
             waiting_since=dict(users.book.since),
+            person_clearance=self._person_clear,
         )
 
     def summary(self) -> dict[str, object]:
@@ -287,18 +300,21 @@ class ParkingSim:
     ) -> tuple[float, float, tuple[str, str] | None]:
         """Clearance [m] to the nearest car and to the walls (outline and obstacle polygons), and
         what the ego's body ``ego_rect`` (4, 2) overlaps, if anything (a car's id first), with
-        its kind (``car`` or ``wall``)."""
+        its kind (``car``, ``person`` or ``wall``)."""
         clear, boundary_clearance, outside = ego_checks(
             ego_rect, cars.rects, self._boundary, self._boundary_segments
         )
         clearance = float(clear.min()) if len(clear) else float("inf")
+        persons = np.zeros(len(clear), dtype=bool) if cars.kinds is None else cars.kinds == "person"
+        self._person_clear = float(clear[persons].min()) if persons.any() else None
         hit = np.nonzero(clear <= 0.0)[0]
         struck = None
         if self._obstacles:
             to_obstacle, struck = obstacle_check(ego_rect, self._obstacles, self._obstacle_segments)
             boundary_clearance = min(boundary_clearance, to_obstacle)
         if len(hit):
-            return clearance, boundary_clearance, (cars.ids[int(hit[0])], "car")
+            i = int(hit[0])
+            return clearance, boundary_clearance, (cars.ids[i], "person" if persons[i] else "car")
         if outside:
             return clearance, boundary_clearance, ("lot boundary", "wall")
         if struck is not None:
