@@ -18,6 +18,7 @@ from sumo_net.arrivals import ArrivingCar, Demand, arrival_edge
 from sumo_net.errors import ScenarioError
 from sumo_net.geometry import LotGeometry, analytic_geometry
 from sumo_net.lot import LotSpec
+from sumo_net.pedestrians import draw_pedestrians as draw_walkers
 from sumo_net.random_gen import random_scenario
 from sumo_net.scenario import LeavingCar, Scenario, TrafficCar
 
@@ -116,10 +117,29 @@ def _through(
     return out
 
 
+def people_from_demand(scenario: Scenario, demand: Demand, rng: np.random.Generator) -> Scenario:
+    """``scenario`` with ``demand.pedestrians`` people per hour on foot added, starting over
+    ``[demand.start, demand.horizon)`` s (:func:`sumo_net.pedestrians.draw_pedestrians`: walkers
+    to the exit and back, crossings, people stepping out from between parked cars or standing by
+    one, at the bays taken at the start)."""
+    if scenario.lot is None:
+        return scenario
+    drawn = draw_walkers(
+        rng,
+        scenario.lot,
+        demand.pedestrians,
+        demand.horizon - demand.start,
+        scenario.occupied,
+        prefix="dp",
+    )
+    shifted = tuple(dataclasses.replace(p, start=round(p.start + demand.start, 3)) for p in drawn)
+    return dataclasses.replace(scenario, pedestrians=(*scenario.pedestrians, *shifted))
+
+
 def apply_demand(
     scenario: Scenario,
     demand: Demand,
-    draw_pedestrians: PedestrianDraw | None = None,
+    draw_pedestrians: PedestrianDraw | None = people_from_demand,
 ) -> Scenario:
     """``scenario`` with the road users ``demand`` draws added to those it lists.
 
@@ -172,7 +192,9 @@ def busy_demand(seed: int, n_bays: int) -> Demand:
     )
 
 
-def busy_scenario(seed: int, draw_pedestrians: PedestrianDraw | None = None) -> Scenario:
+def busy_scenario(
+    seed: int, draw_pedestrians: PedestrianDraw | None = people_from_demand
+) -> Scenario:
     """``random:SEED``'s lot, occupancy, start, goal and traffic, with a rush hour on top
     (:func:`busy_demand`) and the right-of-way rule on (``yielding.release_after`` =
     BUSY_RELEASE)."""
