@@ -200,6 +200,24 @@ def test_busy_is_busier_than_random_over_seeds() -> None:
     assert sum(len(busy_scenario(k).arriving) for k in range(10)) >= 10
 
 
+def test_demand_puts_people_on_foot_at_taken_bays_after_its_start() -> None:
+    s = scenario_from_dict(base())
+    demand = Demand(pedestrians=3000.0, start=5.0, horizon=60.0, seed=4)
+    out = apply_demand(s, demand)
+    assert out.pedestrians, "3000 people per hour over 55 s drew nobody"
+    assert out.pedestrians == apply_demand(s, demand).pedestrians  # seeded
+    assert all(demand.start <= p.start < demand.horizon for p in out.pedestrians)
+    at_cars = [p for p in out.pedestrians if p.kind != "crossing"]
+    assert all(p.where in s.occupied for p in at_cars)
+    assert len({p.id for p in out.pedestrians}) == len(out.pedestrians)
+
+
+def test_busy_lots_have_people_on_foot_over_seeds() -> None:
+    people = [len(busy_scenario(k).pedestrians) for k in range(10)]
+    assert sum(people) >= 20  # 100-300 per hour over 85 s: 2.4-7 a lot on average
+    assert all(not random_scenario(k).pedestrians for k in range(10))
+
+
 def test_busy_seed_must_be_a_whole_number() -> None:
     with pytest.raises(ScenarioError, match="SEED must be an integer"):
         resolve_scenario("busy:x")
