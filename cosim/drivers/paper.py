@@ -144,6 +144,9 @@ class PaperDriver:
             "manoeuvre_seconds": route.manoeuvre_seconds if route is not None else 0.0,
             "corrections": state.corrections,
             "made_way": state.make_ways,
+            # the road users the ego had to avoid: all, and the people among them
+            "users_avoided": len(state.avoided),
+            "people_avoided": sum(1 for k in state.avoided.values() if k == "person"),
             "no_path_detail": state.give_up,
             **(state.refresher.summary() if state.refresher is not None else {}),
         }

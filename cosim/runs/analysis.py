@@ -65,6 +65,9 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "waits",
     "wait_time_s",
     "deadlocks_resolved",
+    "min_person_clearance_m",
+    "users_avoided",
+    "people_avoided",
 )
 
 #: metric name -> (unit, formula / definition). The table of docs/metrics.md is generated from this.
@@ -79,6 +82,11 @@ METRIC_DOCS: dict[str, tuple[str, str]] = {
         "step through its exit step",
     ),
     "switches_per_s": ("1/s", "switches / duration_s"),
+    "switches_per_user": (
+        "-",
+        "switches / users_avoided, the run summary's count of road users (cars, people) the "
+        "ego had to avoid: across the route ahead or predicted onto it (NaN if none)",
+    ),
     "fc_fraction": ("-", "#{k : m_k != NN} / n"),
     "dwell_mean_NN_s": ("s", "mean duration of maximal runs of m_k = NN (NaN if none)"),
     "dwell_min_NN_s": ("s", "shortest run of m_k = NN (NaN if none)"),
@@ -212,6 +220,8 @@ def run_metrics(
     }
     conflict = steps["conflict"].to_numpy(dtype=bool)
     out.update(_switch_metrics(mode, fc, conflict, switch_at, duration))
+    users = summary.get("users_avoided")
+    out["switches_per_user"] = out["switches"] / users if users else math.nan
     out.update(_dwell_metrics(mode, per_step))
     out.update(_smoothness_metrics(steps, dt_k, switch_at[1:], duration, steer_rate_eps))
     out.update(_driving_metrics(steps, duration, outcome))
@@ -346,7 +356,8 @@ def tidy_frame(rows: Iterable[Mapping[str, Any]]) -> pd.DataFrame:
 
 
 def policy_summary(frame: pd.DataFrame) -> pd.DataFrame:
-    """Per policy: runs, success rate, collisions, timeouts, errors, and mean chattering metrics."""
+    """Per policy: runs, success rate, collisions (all and by kind), timeouts and stalls, errors,
+    the road users' waits, and mean chattering metrics (see :func:`_busy_counts`)."""
     if len(frame) == 0:
         return pd.DataFrame()
     rows = []
@@ -360,9 +371,13 @@ def policy_summary(frame: pd.DataFrame) -> pd.DataFrame:
             "timeouts": int((g["outcome"] == "timeout").sum()),
             "no_paths": int((g["outcome"] == "no_path").sum()),
             "errors": int((g["outcome"] == "error").sum()),
+            **_busy_counts(g, ok),
         }
         for c in (
             "switches",
+            "switches_per_user",
+            "waits",
+            "wait_time_s",
             "mode_changes",
             "spurious_switches",
             "steer_reversals_per_s",
@@ -380,6 +395,36 @@ def policy_summary(frame: pd.DataFrame) -> pd.DataFrame:
                 row[f"mean_{c}"] = float(pd.to_numeric(ok[c], errors="coerce").mean())
         rows.append(row)
     return pd.DataFrame(rows).set_index("policy")
+
+
+def _column(frame: pd.DataFrame, name: str) -> pd.Series:
+    """Column ``name`` as numbers (NaN where absent or not a number)."""
+    if name not in frame.columns:
+        return pd.Series(math.nan, index=frame.index, dtype=float)
+    return pd.to_numeric(frame[name], errors="coerce")
+
+
+def _busy_counts(g: pd.DataFrame, ok: pd.DataFrame) -> dict[str, Any]:
+    """The busy car park's counts of one policy's runs ``g`` (``ok``: those without an error):
+    collisions by kind, goals taken, stalls, mutual waits the world's rule resolved (summed),
+    the smallest clearance to a person [m] over all runs (NaN where no person was seen), and
+    the switches per road user avoided pooled over the runs (all switches of the runs that
+    avoided someone / all the road users they avoided)."""
+    kind = g["collided_with_kind"] if "collided_with_kind" in g.columns else pd.Series(dtype=object)
+    users = _column(ok, "users_avoided")
+    some = users > 0
+    pooled = (
+        float(_column(ok, "switches")[some].sum() / users[some].sum()) if some.any() else math.nan
+    )
+    stalled = g["stalled"] if "stalled" in g.columns else pd.Series(dtype=object)
+    return {
+        **{f"collisions_{k}": int((kind == k).sum()) for k in ("car", "person", "wall")},
+        "goal_taken": int((g["outcome"] == "goal_taken").sum()),
+        "stalls": int((stalled == True).sum()),  # noqa: E712 (a column of objects)
+        "deadlocks_resolved": int(_column(ok, "deadlocks_resolved").sum()),
+        "min_person_clearance_m": float(_column(ok, "min_person_clearance_m").min()),
+        "pooled_switches_per_user": pooled,
+    }
 
 
 def metric_docs_markdown() -> str:

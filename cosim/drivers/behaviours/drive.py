@@ -222,7 +222,8 @@ def nearest_hazard(state: DriverState, obs: Observation, mark_index: int) -> flo
 
 
 def path_conflict(state: DriverState, obs: Observation, point: np.ndarray) -> bool:
-    """Whether a moving car (not one following the ego) gets onto the path ahead."""
+    """Whether a moving car or person (not one following the ego) gets onto the path ahead;
+    the ids of those that do join :attr:`DriverState.avoided`."""
     cars, s = obs.others, obs.ego
     ahead = state.plan.path[state.progress : state.progress + LOOK_AHEAD_POINTS]
     # a car behind the ego driving the same way is a follower: it yields to the ego (see
@@ -236,6 +237,7 @@ def path_conflict(state: DriverState, obs: Observation, point: np.ndarray) -> bo
     # a car driving straight is its rectangle; one turning (pulling out of a bay) its bounding
     # circle, which holds its body at any heading it turns to
     turning = np.abs(cars.yaw_rates) > TURNING_RATE
+    hit = False
     for circles in (False, True):
         which = watched & (turning == circles)
         if not which.any():
@@ -256,8 +258,9 @@ def path_conflict(state: DriverState, obs: Observation, point: np.ndarray) -> bo
             **shape,
         )
         if flags.any():
-            return True
-    return False
+            state.note_avoided(cars, np.flatnonzero(which)[flags])
+            hit = True
+    return hit
 
 
 def _record(

@@ -11,6 +11,7 @@ from cosim.drivers.behaviours.base import Behaviour, Step, Watch
 from cosim.drivers.behaviours.drive import drive, events_of
 from cosim.drivers.behaviours.state import DriverState
 from cosim.drivers.behaviours.watch import watch_road
+from cosim.drivers.behaviours.yield_to_person import people_in_way
 from cosim.world.observation import Observation
 
 
@@ -22,9 +23,11 @@ class Stand(Behaviour):
     name = "stand"
 
     def watch(self, state: DriverState, obs: Observation) -> Watch:
-        """The road monitors; ``blocked`` or ``new_route`` hand over now."""
+        """The road monitors; ``person``, ``blocked`` or ``new_route`` hand over now."""
         seen = watch_road(state, obs)
         later = (seen.standstill,) if seen.standstill else ()
+        if people_in_way(state, obs):
+            return Watch("person", later)
         if seen.blocked:
             return Watch("blocked", later)
         if state.guarded is not state.plan.current:

@@ -23,7 +23,7 @@ from cosim.config import RunConfig
 from cosim.drivers.base import Action
 from cosim.drivers.plan import Plan
 from cosim.drivers.refresh import FieldRefresher
-from cosim.world.observation import Context
+from cosim.world.observation import Context, OtherCars
 from planner import CarShape, Field, FootprintChecker
 
 
@@ -66,6 +66,9 @@ class DriverState:
     room_for: frozenset[str] = frozenset()  # the cars the last such manoeuvre makes room for
     planned_around: frozenset[str] = frozenset()  # standing cars the route avoids
     blockers: frozenset[str] = frozenset()  # ids of the cars across the route ahead
+    # ids of the road users (cars, people) the ego had to avoid over the run: across the route
+    # ahead, or predicted onto the path ahead (the summary's ``users_avoided``)
+    avoided: dict[str, str] = field(default_factory=dict)  # id -> kind ("car" | "person")
     block_seen: float = -math.inf  # [s] when the route was last seen blocked
     still_since: float | None = None  # [s] standing still (the standstill watch) since
     rejoined: float = -math.inf  # [s] when the route was last joined again after avoiding
@@ -83,6 +86,13 @@ class DriverState:
             spent = time.perf_counter() - t_p
             self.timers["planner"] += spent
             self.timers["controllers"] -= spent
+
+    def note_avoided(self, cars: OtherCars, which: np.ndarray) -> None:
+        """Add the road users ``which`` (indices or bool (n,) into ``cars``) to
+        :attr:`avoided`, with their kinds."""
+        kinds = np.full(len(cars), "car", dtype=object) if cars.kinds is None else cars.kinds
+        ids = np.asarray(cars.ids, dtype=object)
+        self.avoided.update(zip(ids[which].tolist(), kinds[which].tolist(), strict=True))
 
     def new_route(self) -> None:
         """The tracker drives a new route from its start."""

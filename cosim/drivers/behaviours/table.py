@@ -16,7 +16,10 @@ Events (who reports them):
 - ``rejoin``: the avoider handed back (or holds on only because the marks are out of reach)
   and the route to the goal is joined again from where the car stands;
 - ``room_made``: the cars made room for have gone, a new route to the goal is found;
-- ``stuck``: on the way to the pose to make room at, the car stood still; a route to the goal.
+- ``stuck``: on the way to the pose to make room at, the car stood still; a route to the goal;
+- ``person`` / ``person_gone``: a person is in the ego's way / no one has been for a while
+  (:func:`cosim.drivers.behaviours.yield_to_person.people_in_way`);
+- ``creep``: the ego and the people in its way stood still; a route round them.
 """
 
 from __future__ import annotations
@@ -27,9 +30,10 @@ from cosim.drivers.behaviours.give_up import GiveUp
 from cosim.drivers.behaviours.make_room import MakeRoom
 from cosim.drivers.behaviours.stand import Stand
 from cosim.drivers.behaviours.wait import Wait
+from cosim.drivers.behaviours.yield_to_person import YieldToPerson
 
 BEHAVIOURS: dict[str, type[Behaviour]] = {
-    b.name: b for b in (Follow, Wait, Stand, GiveUp, MakeRoom)
+    b.name: b for b in (Follow, Wait, Stand, GiveUp, MakeRoom, YieldToPerson)
 }
 START = "follow"  # where a run with a route starts (one without starts in GIVE_UP)
 GIVE_UP = "give_up"
@@ -57,6 +61,14 @@ TRANSITIONS: dict[tuple[str, str], str] = {
     ("make_room", "room_made"): "follow",
     ("make_room", "stuck"): "follow",
     ("make_room", "no_route"): "give_up",
+    ("follow", "person"): "yield_to_person",
+    ("wait", "person"): "yield_to_person",
+    ("stand", "person"): "yield_to_person",
+    ("yield_to_person", "person_gone"): "follow",
+    ("yield_to_person", "creep"): "follow",
+    ("yield_to_person", "standstill"): "yield_to_person",
+    ("yield_to_person", "room"): "make_room",
+    ("yield_to_person", "no_route"): "give_up",
 }
 
 

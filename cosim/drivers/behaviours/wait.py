@@ -12,6 +12,7 @@ from cosim.drivers.behaviours.drive import STOP_SPEED, braking
 from cosim.drivers.behaviours.routes import make_way, replan_around
 from cosim.drivers.behaviours.state import DriverState
 from cosim.drivers.behaviours.watch import watch_road
+from cosim.drivers.behaviours.yield_to_person import people_in_way
 from cosim.world.observation import Observation
 
 BLOCK_WAIT = 3.0  # [s] standing behind a car that blocks the route, all still, before planning
@@ -34,9 +35,11 @@ class Wait(Behaviour):
         self.still_since = None
 
     def watch(self, state: DriverState, obs: Observation) -> Watch:
-        """The road monitors; ``free`` hands over now."""
+        """The road monitors; ``person`` (someone in the ego's way) or ``free`` hand over now."""
         seen = watch_road(state, obs)
         later = (seen.standstill,) if seen.standstill else ()
+        if people_in_way(state, obs):
+            return Watch("person", later)
         return Watch(None if seen.blocked else "free", later)
 
     def act(self, state: DriverState, obs: Observation, point: np.ndarray, cte: float) -> Step:

@@ -19,7 +19,7 @@ from cosim.drivers.behaviours.routes import correct, make_way
 from cosim.drivers.behaviours.state import DriverState
 from cosim.world.adapter import rectangles
 from cosim.world.geometry import overlaps
-from cosim.world.observation import Observation
+from cosim.world.observation import Observation, OtherCars
 from planner.marks import arc_length
 
 TRAP_TIME = 5.0  # [s] standing still this long, not at the goal and not waiting: plan again
@@ -118,21 +118,12 @@ def route_blocked(state: DriverState, obs: Observation) -> bool:
     :attr:`DriverState.blockers`. A car driving on along the route where it crosses it (faster
     than ``LEADER_SPEED``) is a leader, not a blocker."""
     cars = obs.others
-    unplanned = ~cars.parked
+    unplanned = ~cars.parked & ~people(cars)  # people: the rule of yield_to_person
     if not unplanned.any():
         return False
-    # BLOCK_LOOK of route lies well within the next BLOCK_POSES poses
-    window = slice(state.progress, state.progress + BLOCK_POSES)
-    poses, gears = state.plan.current.poses[window], state.plan.current.gear[window]
-    n = int(np.searchsorted(arc_length(poses), BLOCK_LOOK)) + 1
-    ahead, gears = poses[:n:2], gears[:n:2]
+    ahead, gears, bodies = route_bodies(state, BLOCK_LOOK)
     if not len(ahead):
         return False
-    p, off = state.params, state.params.rear_to_centre
-    centres = ahead[:, :2] + off * np.column_stack([np.cos(ahead[:, 2]), np.sin(ahead[:, 2])])
-    bodies = rectangles(
-        centres, ahead[:, 2], np.full(len(ahead), p.length), np.full(len(ahead), p.width)
-    )
     idx = np.flatnonzero(unplanned)
     others = rectangles(
         cars.rects[idx].mean(axis=1),
@@ -149,4 +140,28 @@ def route_blocked(state: DriverState, obs: Observation) -> bool:
     leader = np.einsum("ij,ij->i", cars.velocities[idx], travel) > LEADER_SPEED
     hit &= ~leader
     state.blockers = frozenset(cars.ids[i] for i in idx[hit])
+    state.note_avoided(cars, idx[hit])
     return bool(hit.any())
+
+
+def people(cars: OtherCars) -> np.ndarray:
+    """Which rows of ``cars`` (bool (n,)) are people on foot."""
+    if cars.kinds is None:
+        return np.zeros(len(cars), dtype=bool)
+    return np.asarray(cars.kinds == "person", dtype=bool)
+
+
+def route_bodies(state: DriverState, look: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every second pose (k, 3) of the next ``look`` metres of the route, their gears (k,) and
+    the ego's body rectangles (k, 4, 2) [m] at them."""
+    # BLOCK_LOOK of route lies well within the next BLOCK_POSES poses
+    window = slice(state.progress, state.progress + BLOCK_POSES)
+    poses, gears = state.plan.current.poses[window], state.plan.current.gear[window]
+    n = int(np.searchsorted(arc_length(poses), look)) + 1
+    ahead, gears = poses[:n:2], gears[:n:2]
+    p, off = state.params, state.params.rear_to_centre
+    centres = ahead[:, :2] + off * np.column_stack([np.cos(ahead[:, 2]), np.sin(ahead[:, 2])])
+    bodies = rectangles(
+        centres, ahead[:, 2], np.full(len(ahead), p.length), np.full(len(ahead), p.width)
+    )
+    return ahead, gears, bodies.reshape(len(ahead), 4, 2)
