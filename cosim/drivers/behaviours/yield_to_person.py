@@ -46,10 +46,13 @@ def person_clearance(v: float) -> float:
     return PERSON_CLEAR + min(abs(v), PERSON_SPEED) * REACTION
 
 
-def people_in_way(state: DriverState, obs: Observation) -> frozenset[str]:
-    """The ids of the people in the ego's way (module docstring); they join
-    :attr:`DriverState.avoided`."""
-    cars, v = obs.others, obs.ego.v
+def people_in_way(
+    state: DriverState, obs: Observation, speed: float | None = None
+) -> frozenset[str]:
+    """The ids of the people in the ego's way (module docstring) at ``speed`` [m/s] (default:
+    the ego's); they join :attr:`DriverState.avoided`."""
+    cars = obs.others
+    v = obs.ego.v if speed is None else speed
     who = people(cars)
     if not who.any():
         return frozenset()
@@ -85,18 +88,23 @@ class YieldToPerson(Behaviour):
     def __init__(self) -> None:
         self.clear_since: float | None = None  # [s] no one in the way since
         self.still_since: float | None = None  # [s] the ego and those people stand since
+        self.zone_speed = PERSON_SPEED  # [m/s] the speed the way is checked at
 
     def enter(self, state: DriverState, obs: Observation) -> None:
-        """Both clocks start afresh."""
+        """Both clocks start afresh; the way is checked at the speed the ego came in with,
+        walking speed at least."""
         self.clear_since = None
         self.still_since = None
+        self.zone_speed = max(abs(obs.ego.v), PERSON_SPEED)
 
     def watch(self, state: DriverState, obs: Observation) -> Watch:
         """The road monitors, and whether anyone is still in the way: ``person_gone`` hands
-        over now once no one has been for ``PERSON_GONE``."""
+        over now once no one has been for ``PERSON_GONE``. The way is that of the ego at the
+        speed it came in with (``zone_speed``): standing, it is smaller, and the ego would stop
+        and go at its edge."""
         seen = watch_road(state, obs)
         later = (seen.standstill,) if seen.standstill else ()
-        if people_in_way(state, obs):
+        if people_in_way(state, obs, self.zone_speed):
             self.clear_since = None
             return Watch(None, later)
         if self.clear_since is None:
@@ -108,7 +116,7 @@ class YieldToPerson(Behaviour):
         """Brake; after ``PERSON_WAIT`` of the ego and the people in its way standing, a route
         round them (``creep``)."""
         cars = obs.others
-        in_way = people_in_way(state, obs)
+        in_way = people_in_way(state, obs, self.zone_speed)
         moving = any(
             s >= PERSON_STILL for c, s in zip(cars.ids, cars.speeds, strict=True) if c in in_way
         )
