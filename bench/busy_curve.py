@@ -38,9 +38,9 @@ from sumo_net.scenario import Scenario, save_scenario
 # (movements per hour per 100 bays, people on foot per hour) of each level
 LEVELS: tuple[tuple[float, float], ...] = (
     (0.0, 0.0),
-    (200.0, 100.0),
     (400.0, 200.0),
-    (600.0, 300.0),
+    (1200.0, 400.0),
+    (2400.0, 800.0),
 )
 POLICIES = ("paper", "smooth", "replan")
 

@@ -3,7 +3,8 @@
 the goal round the cars that stand near. Where the car stands still ``TRAP_TIME`` on the way
 (a car that was moving when the pose was chosen may stand across the way there now, waiting for
 the ego in turn: ``test_a_make_room_manoeuvre_blocked_by_a_car_that_came_since_is_given_up``),
-it makes room again from there, or plans round the cars that stand near."""
+it makes room again from there, or plans round the cars that stand near. On the way it stands
+while a person is in its way, by the rule of :mod:`~cosim.drivers.behaviours.yield_to_person`."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from cosim.drivers.behaviours.drive import STOP_SPEED, braking, drive, events_of
 from cosim.drivers.behaviours.routes import ids, make_way, replan_around, standing_near
 from cosim.drivers.behaviours.state import DriverState
 from cosim.drivers.behaviours.watch import TRAP_TIME
+from cosim.drivers.behaviours.yield_to_person import people_in_way
 from cosim.drivers.makeway import MakingWay
 from cosim.world.observation import Observation
 
@@ -44,6 +46,8 @@ class MakeRoom(Behaviour):
             still = abs(obs.ego.v) <= STOP_SPEED and not state.action.record.conflict
             if self.way.stuck(obs.t, still, TRAP_TIME):
                 return self._give_pose_up(state, obs, point, cte)
+            if people_in_way(state, obs):  # on the way to the pose, as yield_to_person stands
+                return Step(braking(state, obs, cte))
             d = drive(state, obs, point, cte)
             return Step(d.action, events_of(d))
         standing = set(ids(obs, standing_near(state, obs)))

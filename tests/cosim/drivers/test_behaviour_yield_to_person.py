@@ -133,3 +133,20 @@ def test_the_creep_clock_runs_only_while_the_ego_and_the_person_stand(
             obs = observe(state, who, t=float(t), others=p)
             assert behaviour.act(state, obs, np.zeros(2), 0.0).events == ()
         assert state.plan is plan and behaviour.still_since is None
+
+
+def test_make_room_stands_on_its_way_for_a_person_in_the_way(
+    fresh: Callable[[], PaperDriver],
+) -> None:
+    from cosim.drivers.behaviours.make_room import MakeRoom
+
+    state = fresh().state
+    ego = route_pose(state, 0)
+    room = MakeRoom()
+    room.enter(state, observe(state, ego))
+    obs = observe(state, ego, others=person(state, 3.0, gap=-1.0))
+    step = room.act(state, obs, np.array([ego.x, ego.y]), 0.0)
+    assert step.events == () and step.action.command.accel == -state.params.max_decel
+    assert step.action.record.reason == "wait"
+    clear = room.act(state, observe(state, ego, t=0.1), np.array([ego.x, ego.y]), 0.0)
+    assert clear.action.record.reason != "wait"  # no one in the way: it drives
