@@ -5,7 +5,9 @@ Imports numpy, scipy, sumolib and ``planner`` (for OccupancyGrid); never libsumo
 """
 
 from sumo_net.area import PARK_MODES, RoadPlan, VehicleSpec, plan_road
+from sumo_net.arrivals import ArrivingCar, Demand
 from sumo_net.build import WARMUP, BuiltScenario, build, find_binary, warmup_time
+from sumo_net.demand import apply_demand, busy_scenario
 from sumo_net.errors import NetBuildError, ScenarioError
 from sumo_net.geometry import (
     LotGeometry,
@@ -15,6 +17,7 @@ from sumo_net.geometry import (
     parked_footprints,
 )
 from sumo_net.lot import EGO_LENGTH, EGO_WIDTH, ISLAND_WIDTH, Bay, LotSpec, Pose
+from sumo_net.pedestrians import Pedestrian, draw_pedestrians
 from sumo_net.random_gen import is_solvable, random_scenario
 from sumo_net.resolve import resolve_scenario
 from sumo_net.scenario import (
@@ -44,6 +47,7 @@ __all__ = [
     "LotGeometry",
     "LotSpec",
     "NetBuildError",
+    "Pedestrian",
     "Pose",
     "RoadPlan",
     "Scenario",
@@ -51,9 +55,14 @@ __all__ = [
     "TpcapCase",
     "TrafficCar",
     "AisleStop",
+    "ArrivingCar",
+    "Demand",
+    "apply_demand",
+    "busy_scenario",
     "VehicleSpec",
     "analytic_geometry",
     "build",
+    "draw_pedestrians",
     "builtin_scenario",
     "find_binary",
     "import_tpcap",
