@@ -10,6 +10,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from planner import _notice
+
+_notice.install()  # a line on stderr while the kernels below compile (first use, no cache)
+
 
 @njit(cache=True)
 def gauss_seidel_paper(u, fixed, tol, max_iter):  # pragma: no cover - compiled
