@@ -44,19 +44,23 @@ from sumo_net.build import build, warmup_time  # noqa: E402
 from sumo_net.scenario import scenario_from_dict  # noqa: E402
 
 
-def big_lot(rows: int, bays: int, fraction: float, seed: int) -> dict[str, Any]:
-    """A scenario table: ``rows`` x ``bays`` bays, ``fraction`` of them taken, cars in the aisles."""
-    aisles = (rows + 1) // 2
-    traffic = []
-    for k in range(min(aisles, 4)):
-        traffic.append(
-            {
-                "id": f"t{k}",
-                "route": ["in", "a0e", "ce0n", "out"] if k == 0 else ["in", "a0e", "ce0n", "out"],
-                "depart": 1.0 + 4.0 * k,
-                "speed": 3.0,
-            }
-        )
+def serpentine(aisles: int) -> list[str]:
+    """A route through the aisles in turn (east along even ones, west along odd ones) to ``out``."""
+    route = ["in", "a0e"]
+    last = (aisles - 1) - (aisles - 1) % 2  # the last eastbound aisle
+    for k in range(1, last + 1):
+        route += [f"ce{k - 1}n", f"a{k}w"] if k % 2 else [f"cw{k - 1}n", f"a{k}e"]
+    route += [f"ce{k}n" for k in range(last, aisles - 1)]
+    return route + ["out"]
+
+
+def big_lot(rows: int, bays: int, fraction: float, seed: int, cars: int) -> dict[str, Any]:
+    """A scenario table: ``rows`` x ``bays`` bays, ``fraction`` of them taken (a seeded fill),
+    ``cars`` cars driving the aisles one after another."""
+    route = serpentine((rows + 1) // 2)
+    traffic = [
+        {"id": f"t{k}", "route": route, "depart": 1.0 + 3.0 * k, "speed": 3.0} for k in range(cars)
+    ]
     return {
         "name": f"lot_{rows}x{bays}",
         "timeout": 600.0,
@@ -163,10 +167,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--bays", type=int, default=60)
     ap.add_argument("--fraction", type=float, default=0.85)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--cars", type=int, default=8, help="cars driving the aisles")
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--rounds", type=int, default=3)
     a = ap.parse_args(argv)
-    scenario = scenario_from_dict(big_lot(a.rows, a.bays, a.fraction, a.seed), "bench")
+    scenario = scenario_from_dict(big_lot(a.rows, a.bays, a.fraction, a.seed, a.cars), "bench")
     parked = {f"parked_{b}" for b in scenario.occupied}
     with tempfile.TemporaryDirectory() as d:
         built = build(scenario, d)
