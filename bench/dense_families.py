@@ -140,7 +140,7 @@ def main(argv: list[str] | None = None) -> None:
     if not a.profile:
         return
     lots = len(seeds)
-    print(f"\n## where the default's time goes (one profiled solve per lot, mean per lot [ms])")
+    print("\n## where the default's time goes (one profiled solve per lot, mean per lot [ms])")
     keys = [
         "coarse estimate",
         "banded rounds (all)",
@@ -148,8 +148,8 @@ def main(argv: list[str] | None = None) -> None:
         "strict-descent check",
         "fallback (unbanded peeling)",
     ]
-    print("| family | bays taken | " + " | ".join(keys) + " | regions per lot | "
-          "share of solve time in the 3 largest regions | largest region: cells, iterations, ms |")  # fmt: skip
+    tail = "regions per lot | solve time in the 3 largest | largest region: cells, its, ms"
+    print("| family | bays taken | " + " | ".join(keys) + " | " + tail + " |")
     print("|---|---|" + "---|" * (len(keys) + 3))
     for (fam, occ), p in profiles.items():
         cells = " | ".join(f"{1e3 * p.t[k] / lots:.0f}" for k in keys)

@@ -29,8 +29,8 @@ import numpy as np  # noqa: E402
 
 from cosim.world.adapter import (  # noqa: E402
     EGO_ID,
-    IGNORE_EGO,
     EGO_TYPE,
+    IGNORE_EGO,
     STOP_PARKING,
     SUBSCRIBED,
     VAR_ANGLE,

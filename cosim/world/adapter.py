@@ -30,7 +30,9 @@ VAR_POSITION = 0x42
 VAR_ANGLE = 0x43
 VAR_STOPSTATE = 0xB5
 SUBSCRIBED = (VAR_POSITION, VAR_ANGLE, VAR_SPEED, VAR_STOPSTATE)
-PARKED_COLUMNS = 6  # a kept parked car: centre x, y [m], heading [rad], speed [m/s], length, width [m]
+PARKED_COLUMNS = (
+    6  # a kept parked car: centre x, y [m], heading [rad], speed [m/s], length, width [m]
+)
 STOP_PARKING = 2  # bit of the stop state: parking (what vehicle.isStoppedParking tests)
 IGNORE_EGO = ("carFollowModel.ignoreTypes", "junctionModel.ignoreTypes")  # vehicle parameters
 
