@@ -279,10 +279,14 @@ class SumoAdapter:
         (``tests/cosim/test_parked_read_once.py`` compares them step by step).
         """
         api = self.api.vehicle
-        ids = tuple(v for v in api.getIDList() if v != EGO_ID and v not in skip)
+        every = api.getIDList()
+        ids = tuple(v for v in every if v != EGO_ID and v not in skip)
         n = len(ids)
         slots = self._parked_slot
         slot = np.fromiter((slots.get(v, -1) for v in ids), dtype=np.intp, count=n)
+        if int((slot >= 0).sum()) != len(slots):  # a kept car skipped, or gone from SUMO
+            for vid in set(slots).difference(every):  # gone: a new car may take its id
+                self._forget_parked(vid)
         rows = np.empty((n, PARKED_COLUMNS))
         if self._parked_rows_stale:
             self._parked_rows = np.array(self._parked_rows_list, dtype=float).reshape(
