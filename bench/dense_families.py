@@ -9,10 +9,11 @@ lot: the default (``multigrid-log``: banded peeling) and the unbanded peeling it
 (``multigrid-log-peeled``, the default before banding) in the same run, mean and slowest lot,
 their ratio, and the lowest share of free cells from which steepest descent reaches the goal.
 
-``--profile`` times, for the default on every lot, the coarse estimate, each banded region's
-compiled V-cycle/CG solve (``planner._mgpcg.solve``: per region its box, iterations and time)
-and the rest of each region (start, accept: ``_Rounds._region`` less its solve), the strict-
-descent verification and any fallback, by wrapping those functions (the values are untouched).
+``--profile`` times, for the default on every lot, the coarse estimate, the banded rounds, the
+strict-descent check and the unbanded peeling (the fallback, or the whole solve where the lot is
+not banded), and every compiled V-cycle/CG solve (``planner._mgpcg.solve``) apart: a banded
+region's or an unbanded peeling round's, its box, iterations and time, by wrapping those
+functions (the values are untouched).
 """
 
 from __future__ import annotations
@@ -57,37 +58,65 @@ class Profile:
 
     def __init__(self) -> None:
         self.t: dict[str, float] = defaultdict(float)
-        self.n: dict[str, int] = defaultdict(int)
-        self.regions: list[tuple[int, int, float]] = []  # box cells, iterations, solve time [s]
+        # one row per compiled V-cycle/CG solve: box cells, iterations, time [s], where
+        # ("band": a banded region, "peel": a round of the unbanded peeling)
+        self.solves: list[tuple[int, int, float, str]] = []
+        self._where = "peel"
         self._orig: list[tuple[Any, str, Any]] = []
 
-    def wrap(self, owner: Any, name: str, key: str, regions: bool = False) -> None:
+    def wrap(self, owner: Any, name: str, key: str) -> None:
         fn = getattr(owner, name)
         self._orig.append((owner, name, fn))
 
         def timed(*a: Any, **k: Any) -> Any:
-            t = time.perf_counter()
-            out = fn(*a, **k)
+            outer, t = self._where, time.perf_counter()
+            if key == "banded rounds":
+                self._where = "band"
+            try:
+                out = fn(*a, **k)
+            finally:
+                self._where = outer
             dt = time.perf_counter() - t
             self.t[key] += dt
-            self.n[key] += 1
-            if regions:
-                self.regions.append((int(a[0].size), int(out[0]), dt))
+            if key == "solve":
+                self.solves.append((int(a[0].size), int(out[0]), dt, self._where))
             return out
 
         setattr(owner, name, timed)
 
     def __enter__(self) -> Profile:
         self.wrap(B, "coarse_estimate", "coarse estimate")
-        self.wrap(B._Rounds, "run", "banded rounds (all)")
-        self.wrap(M, "solve", "region V-cycle/CG solves", regions=True)
+        self.wrap(B._Rounds, "run", "banded rounds")
+        self.wrap(M, "solve", "solve")
         self.wrap(K, "descent_defects", "strict-descent check")
-        self.wrap(S, "solve_peeled", "fallback (unbanded peeling)")
+        self.wrap(S, "solve_peeled", "unbanded peeling")
         return self
 
     def __exit__(self, *exc: object) -> None:
         for owner, name, fn in reversed(self._orig):
             setattr(owner, name, fn)
+
+    def row(self, lots: int) -> str:
+        """Mean per lot [ms] of each part; the solves of the banded regions and of the
+        unbanded peeling rounds: count, time, and the largest one's cells, iterations, time."""
+        cells = [f"{1e3 * self.t[k] / lots:.0f}" for k in PARTS]
+        for where in ("band", "peel"):
+            mine = [r for r in self.solves if r[3] == where]
+            big = max(mine, key=lambda r: r[2]) if mine else (0, 0, 0.0, where)
+            cells += [
+                f"{len(mine) / lots:.1f}",
+                f"{1e3 * sum(r[2] for r in mine) / lots:.0f}",
+                f"{big[0]} / {big[1]} / {1e3 * big[2]:.0f}",
+            ]
+        return " | ".join(cells)
+
+
+PARTS = ("coarse estimate", "banded rounds", "strict-descent check", "unbanded peeling")
+HEAD = (
+    "coarse estimate [ms] | banded rounds [ms] | strict-descent check [ms] | unbanded peeling "
+    "[ms] | band solves per lot | their time [ms] | slowest: cells / its / ms | peeling rounds "
+    "per lot | their time [ms] | slowest: cells / its / ms"
+)
 
 
 def parse_seeds(text: str) -> range:
@@ -140,27 +169,11 @@ def main(argv: list[str] | None = None) -> None:
     if not a.profile:
         return
     lots = len(seeds)
-    print("\n## where the default's time goes (one profiled solve per lot, mean per lot [ms])")
-    keys = [
-        "coarse estimate",
-        "banded rounds (all)",
-        "region V-cycle/CG solves",
-        "strict-descent check",
-        "fallback (unbanded peeling)",
-    ]
-    tail = "regions per lot | solve time in the 3 largest | largest region: cells, its, ms"
-    print("| family | bays taken | " + " | ".join(keys) + " | " + tail + " |")
-    print("|---|---|" + "---|" * (len(keys) + 3))
+    print("\n## where the default's time goes (one profiled solve per lot, mean per lot)")
+    print("| family | bays taken | " + HEAD + " |")
+    print("|---|---|" + "---|" * HEAD.count("|") + "---|")
     for (fam, occ), p in profiles.items():
-        cells = " | ".join(f"{1e3 * p.t[k] / lots:.0f}" for k in keys)
-        reg = sorted(p.regions, key=lambda r: -r[2])
-        total = sum(r[2] for r in reg) or 1.0
-        top3 = sum(r[2] for r in reg[: 3 * lots]) / total
-        big = max(p.regions, key=lambda r: r[0]) if p.regions else (0, 0, 0.0)
-        print(
-            f"| {fam} | {occ:.0%} | {cells} | {len(p.regions) / lots:.0f} | {top3:.0%} "
-            f"| {big[0]}, {big[1]}, {1e3 * big[2]:.0f} |"
-        )
+        print(f"| {fam} | {occ:.0%} | {p.row(lots)} |")
 
 
 if __name__ == "__main__":
