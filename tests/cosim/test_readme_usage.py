@@ -89,6 +89,14 @@ def _import_tpcap(cwd: Path, out: str, err: str) -> None:
     assert "case4.toml" in out
 
 
+def _busy(cwd: Path, out: str, err: str) -> None:
+    _run_folder("out/busy4")(cwd, out, err)
+    tracks = pd.read_parquet(cwd / "out/busy4/tracks.parquet")
+    assert set(tracks["kind"]) == {"car", "person"}, "busy:4 draws cars and people on foot"
+    summary = strict_json(cwd / "out/busy4/summary.json")
+    assert isinstance(summary, dict) and "min_person_clearance_m" in summary
+
+
 def _gui(cwd: Path, out: str, err: str) -> None:
     assert err.startswith("parkcosim: error: --gui needs a display"), err
     assert "Traceback" not in err
@@ -145,6 +153,7 @@ COMMANDS: dict[str, Step] = {
     ),
     "parkcosim import-tpcap Case4.csv --out case4.toml": Step(_import_tpcap),
     "parkcosim run Case4.csv --out out/case4": Step(_run_folder("out/case4")),
+    "parkcosim run busy:4 --out out/busy4": Step(_busy),
     "parkcosim run random:17 --out out/r17 --gui": Step(
         _gui,
         code=2,
