@@ -10,20 +10,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from sumo_net.checks import checked_number as _check_number
 from sumo_net.errors import ScenarioError
 from sumo_net.lot import LotSpec
 
 ARRIVAL_PARK_MODES = ("forward", "reverse")
 MAX_ARRIVAL_SPEED = 10.0  # [m/s] fastest an arriving car may drive the aisles
 MAX_RATE = 1.0e4  # [1/h] largest demand rate accepted
-
-
-def _check_number(value: object, lo: float, hi: float, key: str, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ScenarioError(f"{key} = {value!r} is not a number; allowed {lo}..{hi} {unit}")
-    if not lo <= value <= hi:
-        raise ScenarioError(f"{key} = {value!r} is out of range; allowed {lo}..{hi} {unit}")
-    return float(value)
 
 
 @dataclass(frozen=True)

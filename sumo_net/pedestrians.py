@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from sumo_net.checks import check_field as _number
 from sumo_net.errors import ScenarioError
 from sumo_net.lot import BAY_ID_RE, Bay, LotSpec
 
@@ -145,15 +146,6 @@ class Pedestrian:
 
 def _id_ok(s: str) -> bool:
     return all(c.isalnum() or c in "_.-" for c in s) and s.isascii()
-
-
-def _number(obj: object, name: str, lo: float, hi: float, key: str, unit: str) -> None:
-    v = getattr(obj, name)
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ScenarioError(f"{key} = {v!r} is not a number; allowed {lo}..{hi} {unit}")
-    if not lo <= v <= hi:
-        raise ScenarioError(f"{key} = {v!r} is out of range; allowed {lo}..{hi} {unit}")
-    object.__setattr__(obj, name, float(v))
 
 
 def _wait(duration: float | None) -> float:

@@ -28,6 +28,7 @@ from sumo_net.area import (
     ring_array,
 )
 from sumo_net.arrivals import ArrivingCar, Demand, arrival_edge
+from sumo_net.checks import check_field as _number
 from sumo_net.errors import ScenarioError
 from sumo_net.geometry import LotGeometry, analytic_geometry
 from sumo_net.lot import Bay, LotSpec, Pose
@@ -98,15 +99,6 @@ class LeavingCar:
             raise ScenarioError(f"leaving.bay = {self.bay!r} is not a bay id like 'r1b4'")
         object.__setattr__(self, "route", _route(self.route, f"leaving {self.bay!r} route"))
         _number(self, "leave_time", 0.0, 1e5, f"leaving {self.bay!r} leave_time", "s")
-
-
-def _number(obj: object, name: str, lo: float, hi: float, key: str, unit: str) -> None:
-    v = getattr(obj, name)
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ScenarioError(f"{key} = {v!r} is not a number; allowed {lo}..{hi} {unit}")
-    if not lo <= v <= hi:
-        raise ScenarioError(f"{key} = {v!r} is out of range; allowed {lo}..{hi} {unit}")
-    object.__setattr__(obj, name, float(v))
 
 
 def _route(route: Any, key: str) -> tuple[str, ...]:
