@@ -44,6 +44,10 @@ from sumo_net import Scenario
 from sumo_net.pedestrians import Leg
 
 PERSON_SIZE = 0.5  # [m] side of a person's square body
+# [m] how far a person's body reaches from its centre at any heading: the square's half diagonal
+# (the walker's distance checks are from its centre to the ego's body, KEEP_CLEAR is from its
+# body: test_a_walker_keeps_its_clearance_from_a_standing_ego_at_any_heading)
+PERSON_REACH = PERSON_SIZE / math.sqrt(2.0)
 PERSON_TYPE = "walker"  # SUMO type of the persons (DEFAULT_PEDTYPE with our body size)
 YIELD_HORIZON = 2.0  # [s] the ego's swept zone reaches |v| * this ahead of its bumper
 YIELD_MARGIN = 0.5  # [m] the swept zone's margin around the ego's body
@@ -172,7 +176,7 @@ class Walkers:
     def _touches(self, xy: np.ndarray, ego: VehicleState) -> bool:
         """Whether a person's body at ``xy`` comes closer than ``KEEP_CLEAR`` to the ego's body."""
         body = swept_zone(ego, self.params, 0.0, 0.0)
-        return bool(zone_distance(xy[None, :], ego, body)[0] < PERSON_SIZE / 2 + KEEP_CLEAR)
+        return bool(zone_distance(xy[None, :], ego, body)[0] < PERSON_REACH + KEEP_CLEAR)
 
     def _add(self, api: Any, w: Walker) -> None:
         if not self._typed:
@@ -205,7 +209,7 @@ class Walkers:
         body = swept_zone(ego, self.params, 0.0, 0.0)
         assert w.xy is not None
         gap_new, gap_now = zone_distance(np.vstack([new_xy, w.xy]), ego, body)
-        if gap_new < PERSON_SIZE / 2 + KEEP_CLEAR and gap_new < gap_now:
+        if gap_new < PERSON_REACH + KEEP_CLEAR and gap_new < gap_now:
             w.blocked += dt  # the step would take it up to the ego's body: stand
             if w.blocked >= DETOUR_AFTER - 1e-9 and abs(ego.v) <= EGO_STOPPED:
                 self._detour(w, ego)
@@ -221,13 +225,13 @@ class Walkers:
 
     def _detour(self, w: Walker, ego: VehicleState) -> None:
         """Replace the rest of ``w``'s leg up to where it leaves the ego's body by a way round
-        the body's nearer end (front or rear), ``PERSON_SIZE / 2 + KEEP_CLEAR + DETOUR_GAP``
+        the body's nearer end (front or rear), ``PERSON_REACH + KEEP_CLEAR + DETOUR_GAP``
         from it. Nothing changes where the leg ends at the ego (it stands on)."""
         assert w.xy is not None
         leg = w.legs[w.leg]
         length = _length(leg.path)
         body = swept_zone(ego, self.params, 0.0, 0.0)
-        gap = PERSON_SIZE / 2 + KEEP_CLEAR + DETOUR_GAP
+        gap = PERSON_REACH + KEEP_CLEAR + DETOUR_GAP
         ss = np.append(np.arange(w.done_on_leg, length, PROBE), length)
         pts = np.array([_polyline_point(leg.path, x)[0] for x in ss])
         dist = zone_distance(pts, ego, body)
