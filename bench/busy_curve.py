@@ -43,6 +43,8 @@ LEVELS: tuple[tuple[float, float], ...] = (
     (2400.0, 800.0),
 )
 POLICIES = ("paper", "smooth", "replan")
+# marker and line per policy: equal values stay visible where the lines lie on one another
+STYLES = {"paper": ("o", "-"), "smooth": ("s", "--"), "replan": ("^", ":")}
 
 
 def level_scenario(seed: int, movements: float, people: float) -> Scenario:
@@ -131,7 +133,9 @@ def plot(table: pd.DataFrame, path: Path) -> None:
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.8))
     for ax, (col, label) in zip(axes, panels, strict=True):
         for policy, g in table.groupby("policy", sort=True):
-            ax.plot(g["movements_per_h_100_bays"], g[col], marker="o", label=policy)
+            marker, line = STYLES.get(str(policy), ("o", "-"))
+            x = g["movements_per_h_100_bays"]
+            ax.plot(x, g[col], marker=marker, linestyle=line, label=policy, alpha=0.8)
         ax.set_xlabel("movements per hour per 100 bays")
         ax.set_title(label)
         ax.grid(alpha=0.3)
