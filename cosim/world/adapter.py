@@ -20,6 +20,7 @@ import numpy as np
 
 from control import VehicleParams, VehicleState
 from cosim.errors import SimulationError
+from cosim.world.parked import ParkedRows
 
 EGO_ID = "ego"
 EGO_TYPE = "ego_type"
@@ -30,9 +31,6 @@ VAR_POSITION = 0x42
 VAR_ANGLE = 0x43
 VAR_STOPSTATE = 0xB5
 SUBSCRIBED = (VAR_POSITION, VAR_ANGLE, VAR_SPEED, VAR_STOPSTATE)
-PARKED_COLUMNS = (
-    6  # a kept parked car: centre x, y [m], heading [rad], speed [m/s], length, width [m]
-)
 STOP_PARKING = 2  # bit of the stop state: parking (what vehicle.isStoppedParking tests)
 IGNORE_EGO = ("carFollowModel.ignoreTypes", "junctionModel.ignoreTypes")  # vehicle parameters
 
@@ -154,16 +152,7 @@ class SumoAdapter:
         self._ego_added = False
         self._static: dict[str, tuple[float, float]] = {}  # id -> length, width [m]
         self._lane_shapes: dict[str, np.ndarray] = {}  # lane id -> centre line (k, 2) [m]
-        self._reset_parked()
-
-    def _reset_parked(self) -> None:
-        """No parked car kept (a new simulation)."""
-        self._parked_slot: dict[str, int] = {}  # parked car id -> its row in _parked_rows
-        self._parked_rows_list: list[tuple[float, ...]] = []
-        self._parked_rows = np.empty((0, PARKED_COLUMNS))
-        self._parked_rows_stale = False  # _parked_rows_list has rows _parked_rows lacks
-        self._parked_free: list[int] = []  # rows of cars no longer kept, for reuse
-        self._released: set[str] = set()  # parking ended, no new start reported yet
+        self._parked = ParkedRows()
 
     # -- lifecycle -------------------------------------------------------------------------
     def command(self) -> list[str]:
@@ -214,7 +203,7 @@ class SumoAdapter:
         self._ego_added = False
         self._static = {}  # subscriptions end with the simulation
         self._lane_shapes = {}
-        self._reset_parked()
+        self._parked = ParkedRows()
 
     def close(self) -> None:
         """Close SUMO (harmless when already closed)."""
@@ -272,54 +261,23 @@ class SumoAdapter:
 
         A moving car is read every call from libsumo subscriptions (one call for all of them;
         each car is subscribed when first seen). A car standing in a parking area does not move
-        until SUMO ends its parking, so it is read once, kept as a row of :attr:`_parked_rows`
-        and unsubscribed; it is read again only after SUMO reports the end of its parking
-        (``simulation.getParkingEndingVehiclesIDList``, collected after every step). Length and
+        until SUMO ends its parking, so it is read once, kept as a row of
+        :class:`cosim.world.parked.ParkedRows` and unsubscribed; it is read again only after
+        SUMO reports the end of its parking (``simulation.getParkingEndingVehiclesIDList``,
+        collected after every step). Length and
         width are read once per vehicle. The values are those the single getters return
         (``tests/cosim/test_parked_read_once.py`` compares them step by step).
         """
         api = self.api.vehicle
         every = api.getIDList()
         ids = tuple(v for v in every if v != EGO_ID and v not in skip)
-        n = len(ids)
-        slots = self._parked_slot
-        slot = np.fromiter((slots.get(v, -1) for v in ids), dtype=np.intp, count=n)
-        if int((slot >= 0).sum()) != len(slots):  # a kept car skipped, or gone from SUMO
-            for vid in set(slots).difference(every):  # gone: a new car may take its id
-                self._forget_parked(vid)
-        rows = np.empty((n, PARKED_COLUMNS))
-        if self._parked_rows_stale:
-            self._parked_rows = np.array(self._parked_rows_list, dtype=float).reshape(
-                -1, PARKED_COLUMNS
-            )
-            self._parked_rows_stale = False
-        cached = slot >= 0
-        rows[cached] = self._parked_rows[slot[cached]]
-        parked = cached.copy()
-        moving = np.flatnonzero(~cached)
+        rows, parked = self._parked.rows_of(ids, every)
+        parked = parked.copy()
+        moving = np.flatnonzero(~parked)
         if len(moving):
             results = api.getAllSubscriptionResults()
             for k in moving.tolist():
-                vid = ids[k]
-                r = results.get(vid)
-                if r is None:
-                    r = self._subscribe(vid)
-                length, width = self._static[vid]
-                fx, fy = r[VAR_POSITION]
-                psi = math.radians(90.0 - r[VAR_ANGLE])
-                row = (
-                    fx - 0.5 * length * math.cos(psi),
-                    fy - 0.5 * length * math.sin(psi),
-                    psi,
-                    r[VAR_SPEED],
-                    length,
-                    width,
-                )
-                rows[k] = row
-                if (r[VAR_STOPSTATE] & STOP_PARKING) == STOP_PARKING:
-                    parked[k] = True
-                    if vid not in self._released:
-                        self._keep_parked(vid, row)
+                parked[k] = self._read_moving(ids[k], results.get(ids[k]), rows, k)
         return Traffic(
             ids,
             rows[:, 0:2].copy(),
@@ -330,35 +288,39 @@ class SumoAdapter:
             parked,
         )
 
-    def _keep_parked(self, vid: str, row: tuple[float, ...]) -> None:
-        """Keep the row of parked car ``vid`` and end its subscription: it is not read again
-        until SUMO ends its parking."""
-        free = self._parked_free
-        if free:
-            k = free.pop()
-        else:
-            k = len(self._parked_rows_list)
-            self._parked_rows_list.append(row)
-        self._parked_rows_list[k] = row
-        self._parked_rows_stale = True
-        self._parked_slot[vid] = k
-        self.api.vehicle.unsubscribe(vid)
-
-    def _forget_parked(self, vid: str) -> None:
-        """Drop the kept row of ``vid`` (if any); it is read from SUMO again."""
-        k = self._parked_slot.pop(vid, None)
-        if k is not None:
-            self._parked_free.append(k)
+    def _read_moving(self, vid: str, r: dict[int, Any] | None, rows: np.ndarray, k: int) -> bool:
+        """Fill ``rows[k]`` from ``vid``'s subscription results ``r`` (subscribing it when
+        first seen); a car standing in a parking area is kept and unsubscribed (it is not read
+        again until SUMO ends its parking). Whether it is parked."""
+        if r is None:
+            r = self._subscribe(vid)
+        length, width = self._static[vid]
+        fx, fy = r[VAR_POSITION]
+        psi = math.radians(90.0 - r[VAR_ANGLE])
+        row = (
+            fx - 0.5 * length * math.cos(psi),
+            fy - 0.5 * length * math.sin(psi),
+            psi,
+            r[VAR_SPEED],
+            length,
+            width,
+        )
+        rows[k] = row
+        if (r[VAR_STOPSTATE] & STOP_PARKING) != STOP_PARKING:
+            return False
+        if self._parked.may_keep(vid):
+            self._parked.keep(vid, row)
+            self.api.vehicle.unsubscribe(vid)
+        return True
 
     def _parking_events(self) -> None:
         """After a step: cars whose parking ended are read again from now on (and are kept
         again only after SUMO reports a new start of parking)."""
         sim = self.api.simulation
         for vid in sim.getParkingEndingVehiclesIDList():
-            self._forget_parked(vid)
-            self._released.add(vid)
+            self._parked.parking_ended(vid)
         for vid in sim.getParkingStartingVehiclesIDList():
-            self._released.discard(vid)
+            self._parked.parking_started(vid)
 
     def _subscribe(self, vid: str) -> dict[int, Any]:
         """Subscribe ``vid`` to the per-step variables; its current values."""
@@ -409,12 +371,11 @@ class SumoAdapter:
         """Take a background car out of the simulation (its subscription first: SUMO's step
         fails on a subscription to a vehicle that is gone)."""
         api = self.api.vehicle
-        if vid not in self._parked_slot:  # a kept parked car has no subscription
+        if vid not in self._parked:  # a kept parked car has no subscription
             api.unsubscribe(vid)
         api.remove(vid)
         self._static.pop(vid, None)
-        self._forget_parked(vid)
-        self._released.discard(vid)
+        self._parked.removed(vid)
 
     def path_ahead(self, vid: str, distance: float) -> np.ndarray | None:
         """The centre line (k, 2) a SUMO-driven car will follow over its next ``distance`` [m]

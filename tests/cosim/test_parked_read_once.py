@@ -53,7 +53,7 @@ def test_parked_cars_are_read_once_and_again_after_their_parking_ends():
                     api.vehicle.resume(leaver)  # SUMO ends its parking: it drives off
                 got = adapter.traffic()
                 assert_same(got, getters(adapter))
-                kept = set(adapter._parked_slot)
+                kept = set(adapter._parked.kept)
                 assert kept <= parked_ids
                 # kept cars have no subscription (from the next step on): SUMO does not gather
                 # their values every step

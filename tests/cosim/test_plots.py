@@ -42,7 +42,7 @@ def test_without_a_kind_column_every_moving_user_is_a_car(ax) -> None:
 def test_each_kind_gets_its_own_style_and_legend_entry(ax) -> None:
     plots._road_users(ax, tracks(["car", "person"]))
     labels = sorted(c.get_label() for c in ax.collections)
-    assert labels == sorted([plots.ROAD_USER_STYLES["car"][1], "person"])
+    assert labels == sorted(plots.ROAD_USER_STYLES[k][1] for k in ("car", "person"))
     colours = {tuple(c.get_facecolor()[0][:3]) for c in ax.collections}
     assert len(colours) == 2  # a person is not drawn as a car
 
