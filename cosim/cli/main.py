@@ -7,9 +7,7 @@ traceback and returns exit code 2.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-from collections.abc import Mapping
 from pathlib import Path
 from typing import NoReturn
 
@@ -19,6 +17,7 @@ from control import ControlError
 from cosim.cli import batch as cli_batch
 from cosim.config import POLICIES
 from cosim.errors import CosimError
+from cosim.world.adapter import check_display
 from planner import PlannerError
 from sumo_net import NetBuildError, ScenarioError
 
@@ -100,25 +99,6 @@ def _import_tpcap(args: argparse.Namespace) -> int:
         f"run it with 'parkcosim run {out} --out DIR'"
     )
     return 0
-
-
-def check_display(environ: Mapping[str, str] | None = None, platform: str | None = None) -> None:
-    """Raise :class:`CosimError` when ``sumo-gui`` has no display to open.
-
-    On Linux and the BSDs sumo-gui needs an X11 or Wayland display (``DISPLAY`` or
-    ``WAYLAND_DISPLAY``); without one it cannot start, and traci waits for its connection
-    forever. Windows and macOS always have one. Pinned by
-    ``tests/cosim/test_cli_errors.py::test_gui_without_a_display_fails_at_once``.
-    """
-    env = os.environ if environ is None else environ
-    plat = sys.platform if platform is None else platform
-    if plat.startswith(("win", "darwin", "cygwin")):
-        return
-    if not (env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")):
-        raise CosimError(
-            "--gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set: run without "
-            "--gui, or under a virtual display (xvfb-run parkcosim run ... --gui)"
-        )
 
 
 def _run(args: argparse.Namespace) -> int:

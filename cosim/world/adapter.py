@@ -11,6 +11,8 @@ import importlib
 import math
 import os
 import shutil
+import sys
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -117,6 +119,27 @@ def rectangles(
     return out
 
 
+def check_display(environ: Mapping[str, str] | None = None, platform: str | None = None) -> None:
+    """Raise :class:`SimulationError` when ``sumo-gui`` has no display to open.
+
+    On Linux and the BSDs sumo-gui needs an X11 or Wayland display (``DISPLAY`` or
+    ``WAYLAND_DISPLAY``); without one it cannot start, and traci waits for its connection
+    forever. Windows and macOS always have one. The CLI calls it before it writes anything,
+    :meth:`SumoAdapter.start` before it starts sumo-gui. Pinned by
+    ``tests/cosim/test_cli_errors.py::test_gui_without_a_display_fails_at_once``.
+    """
+    env = os.environ if environ is None else environ
+    plat = sys.platform if platform is None else platform
+    if plat.startswith(("win", "darwin", "cygwin")):
+        return
+    if not (env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")):
+        raise SimulationError(
+            "--gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set: run without "
+            "--gui (RunConfig(gui=False)), or under a virtual display "
+            "(xvfb-run parkcosim run ... --gui)"
+        )
+
+
 class SumoAdapter:
     """Context manager owning one SUMO simulation (libsumo, or sumo-gui through traci).
 
@@ -192,6 +215,8 @@ class SumoAdapter:
         """Start SUMO; raises :class:`SimulationError` with SUMO's message on failure."""
         if not self.sumocfg.exists():
             raise SimulationError(f"SUMO configuration {self.sumocfg} does not exist: build first")
+        if self.gui:
+            check_display()  # sumo-gui without a display never connects: fail at once
         api: ModuleType = importlib.import_module("traci" if self.gui else "libsumo")
         try:
             api.start(self.command())
@@ -260,12 +285,9 @@ class SumoAdapter:
         """Every vehicle but the ego (and ``skip``): body centres, headings in our convention.
 
         A moving car is read every call from libsumo subscriptions (one call for all of them;
-        each car is subscribed when first seen). A car standing in a parking area does not move
-        until SUMO ends its parking, so it is read once, kept as a row of
-        :class:`cosim.world.parked.ParkedRows` and unsubscribed; it is read again only after
-        SUMO reports the end of its parking (``simulation.getParkingEndingVehiclesIDList``,
-        collected after every step). Length and
-        width are read once per vehicle. The values are those the single getters return
+        each car is subscribed when first seen). A parked car is read once and kept
+        (:mod:`cosim.world.parked`) until SUMO reports the end of its parking. Length and width
+        are read once per vehicle. The values are those the single getters return
         (``tests/cosim/test_parked_read_once.py`` compares them step by step).
         """
         api = self.api.vehicle

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from cosim.cli import main
-from cosim.cli.main import check_display
-from cosim.errors import CosimError
+from cosim.errors import CosimError, SimulationError
 from cosim.runs.batch import BatchError, check_specs
+from cosim.world.adapter import SumoAdapter, check_display
 from sumo_net import ScenarioError
 
 BAD = [
@@ -146,6 +146,16 @@ def test_the_display_check_passes_where_sumo_gui_can_open_a_window() -> None:
     check_display({}, "win32")
     with pytest.raises(CosimError, match="DISPLAY"):
         check_display({"DISPLAY": ""}, "linux")
+
+
+def test_the_adapter_refuses_sumo_gui_without_a_display(tmp_path, monkeypatch) -> None:
+    cfg = tmp_path / "lot.sumocfg"
+    cfg.write_text("<configuration/>\n")  # never read: the display check comes first
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    with pytest.raises(SimulationError, match="needs a display"):
+        SumoAdapter(cfg, gui=True).start()
 
 
 def test_the_batch_check_asks_the_runs_resolver_so_any_generator_is_checked() -> None:
