@@ -101,6 +101,17 @@ class LeavingCar:
         _number(self, "leave_time", 0.0, 1e5, f"leaving {self.bay!r} leave_time", "s")
 
 
+def _unique_entries(entries: tuple[Any, ...], cls: type[Any], key: str) -> None:
+    """Every entry of the table ``key`` is a ``cls`` and its ``id`` is used once."""
+    ids: set[str] = set()
+    for entry in entries:
+        if not isinstance(entry, cls):
+            raise ScenarioError(f"{key} entry {entry!r} is not a {cls.__name__}")
+        if entry.id in ids:
+            raise ScenarioError(f"{key}.id = {entry.id!r} is used twice; ids must be unique")
+        ids.add(entry.id)
+
+
 def _route(route: Any, key: str) -> tuple[str, ...]:
     if isinstance(route, str) or not all(isinstance(e, str) for e in route) or not route:
         raise ScenarioError(f"{key} = {route!r}; give a non-empty list of edge ids")
@@ -373,26 +384,15 @@ class Scenario:
         return plan.successors if plan is not None else {}
 
     def _check_traffic(self) -> None:
-        ids: set[str] = set()
+        _unique_entries(self.traffic, TrafficCar, "traffic")
         for car in self.traffic:
-            if not isinstance(car, TrafficCar):
-                raise ScenarioError(f"traffic entry {car!r} is not a TrafficCar")
-            if car.id in ids:
-                raise ScenarioError(f"traffic.id = {car.id!r} is used twice; ids must be unique")
-            ids.add(car.id)
             self._check_route(car.route, f"traffic {car.id!r} route")
 
     def _check_pedestrians(self) -> None:
         object.__setattr__(self, "pedestrians", tuple(self.pedestrians))
         if not self.pedestrians:
             return
-        ids: set[str] = set()
-        for p in self.pedestrians:
-            if not isinstance(p, Pedestrian):
-                raise ScenarioError(f"pedestrian entry {p!r} is not a Pedestrian")
-            if p.id in ids:
-                raise ScenarioError(f"pedestrian.id = {p.id!r} is used twice; ids must be unique")
-            ids.add(p.id)
+        _unique_entries(self.pedestrians, Pedestrian, "pedestrian")
         inside = scenario_geometry(self).contains
         check_pedestrians(self.pedestrians, self.lot, self.occupied, inside)
 
