@@ -91,7 +91,7 @@ class RoadUsers:
         if self.release_after is None:
             self.yielding.update(sim, cars, ego_rect, config, scripted)
         else:
-            free = self._free_to_go(cars, sim)
+            free = self._free_to_go(cars, sim, scripted)
             self.yielding.update(sim, cars, ego_rect, config, scripted, free)
         if self.arrivals:
             self._hold_for_arrivals(sim, cars, config, scripted)
@@ -118,10 +118,14 @@ class RoadUsers:
                 sim.hold(vid, False)
         self._for_arrivals = held
 
-    def _free_to_go(self, cars: OtherCars, sim: SumoAdapter) -> Callable[[np.ndarray], set[str]]:
-        """For the granted cars: the function that says which of them the ego's body is not in
-        the way of (they drive on)."""
-        granted = self._granted & set(cars.ids)
+    def _free_to_go(
+        self, cars: OtherCars, sim: SumoAdapter, scripted: frozenset[str]
+    ) -> Callable[[np.ndarray], set[str]]:
+        """For the granted cars SUMO drives: the function that says which of them the ego's body
+        is not in the way of (they drive on). A car the world moves itself, or one that has
+        parked and left SUMO (an arrival), has no way ahead in SUMO and is left out."""
+        gone = {a.id for a in self.arrivals if a.phase == "parked"}
+        granted = (self._granted & set(cars.ids)) - scripted - gone
         index = {vid: i for i, vid in enumerate(cars.ids)}
 
         def clear(ego_rect: np.ndarray) -> set[str]:

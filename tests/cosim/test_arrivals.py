@@ -15,7 +15,7 @@ import pytest
 from control import Command
 from cosim import ParkingSim, RunConfig
 from cosim.runs.loop import run_scenario
-from sumo_net import Demand, analytic_geometry, apply_demand, scenario_from_dict
+from sumo_net import Demand, analytic_geometry, apply_demand, resolve_scenario, scenario_from_dict
 from sumo_net.lot import LotSpec
 
 STEP_SLACK = 0.02  # [m] a car's centre moves at most speed * dt + this in one SUMO step
@@ -203,3 +203,10 @@ def test_arrivals_and_demand_are_deterministic() -> None:
 
     first, second = once(), once()
     assert first == second
+
+
+def test_a_granted_arrival_that_has_parked_is_not_asked_for_its_way_in_sumo() -> None:
+    # busy:31001 (replan): a car granted the way once it had waited for the ego parked and left
+    # SUMO; the world asked SUMO for its lane and the run raised "Vehicle ... is not known"
+    run = run_scenario(resolve_scenario("busy:31001"), RunConfig(policy="replan"))
+    assert run.summary["outcome"] == "reached_goal"
